@@ -1,0 +1,246 @@
+//! The time-step element kernel of SPEC §5 (CPU twin of `shaders/element_step.wgsl`) and
+//! the fixed block layout of its local entries.
+//!
+//! Unknowns are interleaved by P_k node: (u₀, u₁, u₂, H, Y₀, Y₁, Y₂) at 7g … 7g+6, then one
+//! pressure unknown per P_{k−1} node. Interleaving keeps every node's unknowns adjacent, so
+//! the column ordering of the LU sees the node graph (the surface mesh) directly.
+//!
+//! Local entries, per node pair (a = test, b = trial), 24 in this order:
+//!   0..12  rows u_i (i = 0..2), columns [u₀, u₁, u₂, H]         (M)
+//!   12..18 row H, columns [u₀, u₁, u₂, Y₀, Y₁, Y₂]               (N)
+//!   18..24 rows Y_i, columns [H, Y_i]                             (K)
+//! then per (velocity node a, pressure node c), 6 entries: (u_i a, p c) for i = 0..2 (M),
+//! and (p c, u_i a) for i = 0..2 (D).
+
+use super::pattern::Pattern;
+use super::scalar::DegenerateElement;
+use crate::fe::geometry::{dot, point_geometry, ReferenceElement, Vec3};
+use crate::mesh::Surface;
+
+/// Unknowns per P_k node.
+pub const FIELDS: usize = 7;
+/// Local entries per node pair.
+pub const PAIR_ENTRIES: usize = 24;
+/// Local entries per (velocity node, pressure node) pair.
+pub const PRESSURE_ENTRIES: usize = 6;
+
+/// Field offsets within a node's unknowns.
+pub mod field {
+    /// Velocity component i is at `U + i`.
+    pub const U: usize = 0;
+    /// Mean curvature.
+    pub const H: usize = 3;
+    /// Mesh update component i is at `Y + i`.
+    pub const Y: usize = 4;
+}
+
+/// The (row field, column field) of each of the 24 pair entries.
+pub fn pair_fields() -> [(usize, usize); PAIR_ENTRIES] {
+    let mut out = [(0, 0); PAIR_ENTRIES];
+    let mut n = 0;
+    for i in 0..3 {
+        for c in [0, 1, 2, field::H] {
+            out[n] = (field::U + i, c);
+            n += 1;
+        }
+    }
+    for c in [0, 1, 2, 4, 5, 6] {
+        out[n] = (field::H, c);
+        n += 1;
+    }
+    for i in 0..3 {
+        out[n] = (field::Y + i, field::H);
+        out[n + 1] = (field::Y + i, field::Y + i);
+        n += 2;
+    }
+    out
+}
+
+/// The per-element layout of local entries.
+#[derive(Clone, Debug)]
+pub struct StepLayout {
+    /// P_k nodes per element.
+    pub nl: usize,
+    /// P_{k−1} nodes per element.
+    pub np: usize,
+}
+
+impl StepLayout {
+    /// Layout for a reference element.
+    pub fn new(re: &ReferenceElement) -> Self {
+        Self {
+            nl: re.n_nodes(),
+            np: re.n_pressure_nodes(),
+        }
+    }
+
+    /// Local entries per element.
+    pub fn len(&self) -> usize {
+        self.nl * self.nl * PAIR_ENTRIES + self.nl * self.np * PRESSURE_ENTRIES
+    }
+
+    /// True if there are no entries.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Local unknowns per element (7 per P_k node + pressure nodes).
+    pub fn local_dofs(&self) -> usize {
+        FIELDS * self.nl + self.np
+    }
+
+    /// (row, column) local unknown of local entry `l`.
+    pub fn entry(&self, l: usize) -> (usize, usize) {
+        let pairs = self.nl * self.nl * PAIR_ENTRIES;
+        if l < pairs {
+            let pf = pair_fields();
+            let pair = l / PAIR_ENTRIES;
+            let (a, b) = (pair / self.nl, pair % self.nl);
+            let (fr, fc) = pf[l % PAIR_ENTRIES];
+            (FIELDS * a + fr, FIELDS * b + fc)
+        } else {
+            let m = l - pairs;
+            let pair = m / PRESSURE_ENTRIES;
+            let (a, c) = (pair / self.np, pair % self.np);
+            let i = m % PRESSURE_ENTRIES;
+            let p = FIELDS * self.nl + c;
+            if i < 3 {
+                (FIELDS * a + i, p)
+            } else {
+                (p, FIELDS * a + (i - 3))
+            }
+        }
+    }
+
+    /// Global unknown of local unknown `d` in element `e`.
+    pub fn global_dof(&self, surface: &Surface, e: usize, d: usize) -> usize {
+        if d < FIELDS * self.nl {
+            FIELDS * surface.velocity.cell(e)[d / FIELDS] + d % FIELDS
+        } else {
+            FIELDS * surface.velocity.n_nodes + surface.pressure.cell(e)[d - FIELDS * self.nl]
+        }
+    }
+
+    /// The global pattern of the step matrix with its scatter map.
+    pub fn pattern(&self, surface: &Surface) -> Pattern {
+        let n = FIELDS * surface.velocity.n_nodes + surface.pressure.n_nodes;
+        Pattern::build(n, surface.n_cells(), self.len(), |e, l| {
+            let (r, c) = self.entry(l);
+            (self.global_dof(surface, e, r), self.global_dof(surface, e, c))
+        })
+    }
+}
+
+/// Scalar parameters of the step kernel.
+#[derive(Clone, Copy, Debug)]
+pub struct KernelParams {
+    /// Time step τ.
+    pub tau: f64,
+    /// Reynolds number Re.
+    pub re: f64,
+    /// Bending capillary number Be.
+    pub be: f64,
+    /// Whether the convection term (G(u) v^n, φ) is assembled (skipped when v^n ≡ 0).
+    pub convection: bool,
+}
+
+/// Per-element output: matrix entries (layout order), load for λ = 0 and the λ load b_λ.
+pub struct ElementOutput<'a> {
+    /// `layout.len()` matrix entries.
+    pub matrix: &'a mut [f64],
+    /// `layout.local_dofs()` right-hand side entries (λ = 0).
+    pub rhs: &'a mut [f64],
+    /// `layout.local_dofs()` entries of b_λ = (−τ(ν, φ), 0, 0, 0).
+    pub rhs_lambda: &'a mut [f64],
+}
+
+/// Evaluates the element matrix and loads of SPEC §5 on one curved element.
+///
+/// `nodes`: X^n at the element's P_k nodes; `u`: u^n there; `v`: v^n = u^n − Y^n/τ there.
+pub fn step_element(
+    re: &ReferenceElement,
+    layout: &StepLayout,
+    p: &KernelParams,
+    element: usize,
+    nodes: &[Vec3],
+    u: &[Vec3],
+    v: &[Vec3],
+    out: ElementOutput<'_>,
+) -> Result<(), DegenerateElement> {
+    let (nl, np) = (layout.nl, layout.np);
+    out.matrix.iter_mut().for_each(|x| *x = 0.0);
+    out.rhs.iter_mut().for_each(|x| *x = 0.0);
+    out.rhs_lambda.iter_mut().for_each(|x| *x = 0.0);
+    let tau = p.tau;
+    let visc = tau / p.re; // (2τ/Re)·½
+    let bend = tau / p.be;
+    let pbase = nl * nl * PAIR_ENTRIES;
+    let mut bg = vec![[0.0; 3]; nl];
+    for (q, ev) in re.evals.iter().enumerate() {
+        let g = point_geometry(ev, nodes, re.quad.weights[q]).ok_or(DegenerateElement { element })?;
+        let phi = &ev.values;
+        let da = g.da;
+        let nu = g.normal;
+        let pr = &g.projection;
+        let bm = &g.shape_operator;
+        // Fields at the point.
+        let mut uq = [0.0; 3];
+        let mut vq = [0.0; 3];
+        for a in 0..nl {
+            for c in 0..3 {
+                uq[c] += phi[a] * u[a][c];
+                vq[c] += phi[a] * v[a][c];
+            }
+        }
+        for b in 0..nl {
+            let gb = g.grads[b];
+            for i in 0..3 {
+                bg[b][i] = bm[i][0] * gb[0] + bm[i][1] * gb[1] + bm[i][2] * gb[2];
+            }
+        }
+        for a in 0..nl {
+            let ga = g.grads[a];
+            let pa = phi[a] * da;
+            for b in 0..nl {
+                let gb = g.grads[b];
+                let m = pa * phi[b];
+                let s = dot(ga, gb) * da;
+                let conv = if p.convection { pa * dot(gb, vq) } else { 0.0 };
+                let e = &mut out.matrix[(a * nl + b) * PAIR_ENTRIES..(a * nl + b + 1) * PAIR_ENTRIES];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let mut val = visc * (pr[i][j] * s + gb[i] * ga[j] * da);
+                        if i == j {
+                            val += m + tau * conv;
+                        }
+                        e[i * 4 + j] += val;
+                    }
+                    // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
+                    e[i * 4 + 3] -= bend * (nu[i] * s - pa * bg[b][i] - g.beta * m * nu[i]);
+                    // (N): (Y·ν, h) − τ(u·ν, h).
+                    e[12 + i] -= tau * m * nu[i];
+                    e[15 + i] += m * nu[i];
+                    // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i).
+                    e[18 + 2 * i] += m * nu[i];
+                    e[19 + 2 * i] += s;
+                }
+            }
+            for c in 0..np {
+                let psi = re.pressure_values[q][c] * da;
+                let e = &mut out.matrix[pbase + (a * np + c) * PRESSURE_ENTRIES..];
+                for i in 0..3 {
+                    e[i] -= tau * psi * ga[i];
+                    e[3 + i] += psi * ga[i];
+                }
+            }
+            for i in 0..3 {
+                out.rhs[FIELDS * a + i] += pa * uq[i];
+                out.rhs_lambda[FIELDS * a + i] -= tau * pa * nu[i];
+                // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i): ∇_S X_i = P e_i exactly on the
+                // discrete surface, so the load is −(∇_S φ_a)_i.
+                out.rhs[FIELDS * a + field::Y + i] -= ga[i] * da;
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,19 @@
+//! # fds-gpu
+//!
+//! Surface finite elements for *fluid deformable surfaces* (Krause & Voigt, "A numerical
+//! approach for fluid deformable surfaces with conserved enclosed volume"): incompressible
+//! surface Navier–Stokes with full 3D velocity, Helfrich bending, a volume Lagrange
+//! multiplier, BGN tangential redistribution, curved P_k triangles (k = 2, 3) with
+//! Taylor–Hood P_k/P_{k−1} elements and a semi-implicit Euler step.
+//!
+//! The method computed is `SPEC.md` (the paper with its sign error in (K) fixed).
+
+pub mod assembly;
+pub mod fe;
+pub mod gpu;
+pub mod io;
+pub mod mesh;
+pub mod scene;
+pub mod scheme;
+pub mod solve;
+pub mod verify;

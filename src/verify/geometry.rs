@@ -1,0 +1,172 @@
+//! Geometry convergence on the unit sphere and the perturbed sphere (issue: foundation).
+
+use crate::fe::geometry::{dot, norm, ElementGeometry, ReferenceElement};
+use crate::mesh::builtin::{icosphere, perturbed_radius, ExactSurface, PERTURBATION};
+use crate::mesh::Surface;
+use crate::scheme::curvature::{discrete_mean_curvature, CurvatureError};
+use serde::Serialize;
+
+/// Errors of one refinement level (area, volume, normal, shape operator, mean curvature).
+#[derive(Clone, Debug, Serialize)]
+pub struct GeometryLevel {
+    /// Icosphere level.
+    pub level: usize,
+    /// Order k.
+    pub order: usize,
+    /// Mesh size h.
+    pub h: f64,
+    /// Triangles.
+    pub triangles: usize,
+    /// |area − exact|.
+    pub area_error: f64,
+    /// |volume − exact|.
+    pub volume_error: f64,
+    /// ‖ν − ν_exact‖_{L²} (unit sphere only, else NaN).
+    pub normal_error: f64,
+    /// ‖B + P‖_{L²} (unit sphere only, else NaN).
+    pub shape_error: f64,
+    /// ‖H + 2‖_{L²} for the discrete H (unit sphere only, else NaN).
+    pub curvature_error: f64,
+}
+
+/// Area and volume of a curved surface, (1/3)∫ x·ν for the volume (SPEC §6).
+pub fn area_volume(surface: &Surface, re: &ReferenceElement) -> Option<(f64, f64)> {
+    let mut a = 0.0;
+    let mut v = 0.0;
+    let mut nodes = Vec::new();
+    for e in 0..surface.n_cells() {
+        surface.cell_nodes(e, &mut nodes);
+        let geo = ElementGeometry::compute(re, &nodes)?;
+        for g in &geo.points {
+            a += g.da;
+            v += g.da * dot(g.x, g.normal) / 3.0;
+        }
+    }
+    Some((a, v))
+}
+
+/// Exact area and volume of the perturbed sphere, by a tensor Gauss–Legendre (polar angle ψ)
+/// × trapezoid (azimuth θ, spectrally accurate for periodic integrands) quadrature of the
+/// parametrization X(θ, ψ) = r(θ, ψ) X_S(θ, ψ) itself, with analytic derivatives:
+/// |S| = ∫∫ |X_θ × X_ψ| dθ dψ, |Ω| = (1/3) ∫∫ X · (X_ψ × X_θ) dθ dψ (outward).
+pub fn perturbed_sphere_exact(n_psi: usize, n_theta: usize) -> (f64, f64) {
+    let (gx, gw) = crate::fe::quadrature::gauss_legendre_01(n_psi);
+    let pi = std::f64::consts::PI;
+    let r0 = PERTURBATION;
+    let mut area = 0.0;
+    let mut vol = 0.0;
+    for (s, w) in gx.iter().zip(&gw) {
+        let psi = pi * s;
+        let wpsi = pi * w;
+        for j in 0..n_theta {
+            let th = 2.0 * pi * j as f64 / n_theta as f64;
+            let wth = 2.0 * pi / n_theta as f64;
+            let r = 1.0 + r0 * th.cos() * (3.0 * psi).sin();
+            let r_th = -r0 * th.sin() * (3.0 * psi).sin();
+            let r_psi = 3.0 * r0 * th.cos() * (3.0 * psi).cos();
+            let xs = [psi.sin() * th.cos(), psi.sin() * th.sin(), psi.cos()];
+            let xs_th = [-psi.sin() * th.sin(), psi.sin() * th.cos(), 0.0];
+            let xs_psi = [psi.cos() * th.cos(), psi.cos() * th.sin(), -psi.sin()];
+            let x = [r * xs[0], r * xs[1], r * xs[2]];
+            let x_th = [
+                r_th * xs[0] + r * xs_th[0],
+                r_th * xs[1] + r * xs_th[1],
+                r_th * xs[2] + r * xs_th[2],
+            ];
+            let x_psi = [
+                r_psi * xs[0] + r * xs_psi[0],
+                r_psi * xs[1] + r * xs_psi[1],
+                r_psi * xs[2] + r * xs_psi[2],
+            ];
+            let n = crate::fe::geometry::cross(x_psi, x_th);
+            area += wpsi * wth * norm(n);
+            vol += wpsi * wth * dot(x, n) / 3.0;
+        }
+    }
+    debug_assert!(perturbed_radius([1.0, 0.0, 0.0]).is_finite());
+    (area, vol)
+}
+
+/// Errors on the unit sphere at one level and order.
+pub fn sphere_level(level: usize, k: usize) -> Result<GeometryLevel, CurvatureError> {
+    let s = Surface::new("sphere", icosphere(level), k, Some(ExactSurface::UnitSphere));
+    let re = ReferenceElement::new(k);
+    let pi = std::f64::consts::PI;
+    let (mut a, mut v, mut en, mut eb) = (0.0, 0.0, 0.0, 0.0);
+    let mut nodes = Vec::new();
+    for e in 0..s.n_cells() {
+        s.cell_nodes(e, &mut nodes);
+        let geo = ElementGeometry::compute(&re, &nodes)
+            .ok_or(crate::assembly::scalar::DegenerateElement { element: e })?;
+        for g in &geo.points {
+            a += g.da;
+            v += g.da * dot(g.x, g.normal) / 3.0;
+            let r = norm(g.x);
+            let ex = [g.x[0] / r, g.x[1] / r, g.x[2] / r];
+            let d = [g.normal[0] - ex[0], g.normal[1] - ex[1], g.normal[2] - ex[2]];
+            en += g.da * dot(d, d);
+            let mut bp = 0.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    let t = g.shape_operator[i][j] + g.projection[i][j];
+                    bp += t * t;
+                }
+            }
+            eb += g.da * bp;
+        }
+    }
+    let h_nodal = discrete_mean_curvature(&s, &re)?;
+    let mut eh = 0.0;
+    let nl = re.n_nodes();
+    for e in 0..s.n_cells() {
+        s.cell_nodes(e, &mut nodes);
+        let geo = ElementGeometry::compute(&re, &nodes)
+            .ok_or(crate::assembly::scalar::DegenerateElement { element: e })?;
+        let cell = s.velocity.cell(e);
+        for (q, g) in geo.points.iter().enumerate() {
+            let hq: f64 = (0..nl).map(|j| re.evals[q].values[j] * h_nodal[cell[j]]).sum();
+            eh += g.da * (hq + 2.0).powi(2);
+        }
+    }
+    Ok(GeometryLevel {
+        level,
+        order: k,
+        h: s.mesh_size(),
+        triangles: s.n_cells(),
+        area_error: (a - 4.0 * pi).abs(),
+        volume_error: (v - 4.0 * pi / 3.0).abs(),
+        normal_error: en.sqrt(),
+        shape_error: eb.sqrt(),
+        curvature_error: eh.sqrt(),
+    })
+}
+
+/// Area and volume errors on the perturbed sphere at one level and order.
+pub fn perturbed_level(level: usize, k: usize, exact: (f64, f64)) -> Option<GeometryLevel> {
+    let s = Surface::new(
+        "perturbed-sphere",
+        icosphere(level),
+        k,
+        Some(ExactSurface::PerturbedSphere),
+    );
+    let re = ReferenceElement::new(k);
+    let (a, v) = area_volume(&s, &re)?;
+    Some(GeometryLevel {
+        level,
+        order: k,
+        h: s.mesh_size(),
+        triangles: s.n_cells(),
+        area_error: (a - exact.0).abs(),
+        volume_error: (v - exact.1).abs(),
+        normal_error: f64::NAN,
+        shape_error: f64::NAN,
+        curvature_error: f64::NAN,
+    })
+}
+
+/// Experimental orders of convergence log(e_{i−1}/e_i)/log(h_{i−1}/h_i).
+pub fn eoc(h: &[f64], e: &[f64]) -> Vec<f64> {
+    (1..h.len())
+        .map(|i| (e[i - 1] / e[i]).ln() / (h[i - 1] / h[i]).ln())
+        .collect()
+}

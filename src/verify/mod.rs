@@ -1,0 +1,5 @@
+//! Verification studies: geometry and stationary surface Stokes convergence.
+
+pub mod geometry;
+pub mod manufactured;
+pub mod stokes;

@@ -4,11 +4,16 @@ use fds_gpu::verify::geometry::{eoc, sphere_level};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     for k in 1..=3 {
-        let levels: Vec<_> = (1..=5).map(|l| sphere_level(l, k)).collect::<Result<_, _>>()?;
+        let levels: Vec<_> = (1..=5)
+            .map(|l| sphere_level(l, k))
+            .collect::<Result<_, _>>()?;
         let h: Vec<f64> = levels.iter().map(|l| l.h).collect();
         println!("k = {k}");
         for (name, f) in [
-            ("area", (|l: &fds_gpu::verify::geometry::GeometryLevel| l.area_error) as fn(&_) -> f64),
+            (
+                "area",
+                (|l: &fds_gpu::verify::geometry::GeometryLevel| l.area_error) as fn(&_) -> f64,
+            ),
             ("volume", |l| l.volume_error),
             ("normal", |l| l.normal_error),
             ("B+P", |l| l.shape_error),

@@ -13,6 +13,7 @@ pub mod fe;
 pub mod gpu;
 pub mod io;
 pub mod mesh;
+pub mod run;
 pub mod scene;
 pub mod scheme;
 pub mod solve;

@@ -1,1 +1,477 @@
-fn main() {}
+//! The `fds-gpu` command line: parse, build a run, report errors.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use fds_gpu::fe::geometry::ReferenceElement;
+use fds_gpu::mesh::load::load_flat;
+use fds_gpu::mesh::Surface;
+use fds_gpu::run::{Progress, Run, RunOptions};
+use fds_gpu::verify;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+#[derive(Parser)]
+#[command(
+    name = "fds-gpu",
+    version,
+    about = "Fluid deformable surfaces: surface finite elements (Krause & Voigt) with curved P_k triangles",
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// `fds-gpu --scenario S ...` means `fds-gpu run --scenario S ...`.
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a simulation.
+    Run(RunArgs),
+    /// Continue a run from its checkpoint.
+    Resume {
+        /// Run directory.
+        dir: PathBuf,
+        /// New end time.
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Print facts about a mesh file or built-in surface.
+    MeshInfo {
+        /// File (OFF, OBJ, PLY, STL) or sphere:L, perturbed-sphere:L, bunny:RES.
+        mesh: String,
+        /// Order k of the curved elements.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// JSON output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Convergence studies of the foundation.
+    Verify {
+        /// Which study.
+        what: VerifyKind,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// Icosphere levels A..B.
+        #[arg(long, default_value = "1..4")]
+        levels: String,
+        /// JSON output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the standard plots of a run directory.
+    Plot {
+        /// Run directory.
+        dir: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum VerifyKind {
+    Geometry,
+    Stokes,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Args, Default)]
+struct RunArgs {
+    /// Scene: killing, perturbed-sphere, bunny, custom.
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Mesh file or built-in surface (overrides the scene's).
+    #[arg(long)]
+    mesh: Option<String>,
+    /// TOML config file (CLI flags override it).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Order k (2 or 3).
+    #[arg(long)]
+    order: Option<usize>,
+    /// Reynolds number.
+    #[arg(long)]
+    re: Option<f64>,
+    /// Bending capillary number.
+    #[arg(long)]
+    be: Option<f64>,
+    /// Time step τ.
+    #[arg(long)]
+    tau: Option<f64>,
+    /// End time T.
+    #[arg(long)]
+    t_end: Option<f64>,
+    /// Number of steps (instead of T).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Output directory (default runs/<scene>-<timestamp>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Volume constraint.
+    #[arg(long)]
+    volume_constraint: Option<OnOff>,
+    /// VTU frame every N steps.
+    #[arg(long)]
+    output_every: Option<usize>,
+    /// Checkpoint every N steps.
+    #[arg(long)]
+    checkpoint_every: Option<usize>,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+    /// No VTU frames.
+    #[arg(long)]
+    no_vtu: bool,
+}
+
+impl RunArgs {
+    fn options(&self) -> Result<RunOptions> {
+        let file = match &self.config {
+            Some(p) => RunOptions::from_file(p)?,
+            None => RunOptions::default(),
+        };
+        let cli = RunOptions {
+            scenario: self.scenario.clone(),
+            mesh: self.mesh.clone(),
+            order: self.order,
+            re: self.re,
+            be: self.be,
+            tau: self.tau,
+            t_end: self.t_end,
+            steps: self.steps,
+            out: self.out.clone(),
+            volume_constraint: self.volume_constraint.map(|v| matches!(v, OnOff::On)),
+            output_every: self.output_every,
+            checkpoint_every: self.checkpoint_every,
+            quiet: self.quiet.then_some(true),
+            vtu: self.no_vtu.then_some(false),
+            ..Default::default()
+        };
+        Ok(file.merged(cli))
+    }
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn interrupt_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, flag.clone()).context("installing the signal handler")?;
+    }
+    Ok(flag)
+}
+
+fn real_main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => {
+            if cli.run.scenario.is_none() && cli.run.config.is_none() && cli.run.mesh.is_none() {
+                bail!("nothing to do: give --scenario killing|perturbed-sphere|bunny (or a subcommand; see --help)");
+            }
+            run_cmd(&cli.run)
+        }
+        Some(Command::Run(a)) => run_cmd(&a),
+        Some(Command::Resume { dir, t_end, quiet }) => {
+            let mut run = Run::resume(&dir, t_end, interrupt_flag()?)?;
+            run.config.quiet = quiet;
+            execute(run)
+        }
+        Some(Command::MeshInfo { mesh, order, json }) => mesh_info(&mesh, order, json),
+        Some(Command::Verify {
+            what,
+            order,
+            levels,
+            json,
+        }) => verify_cmd(what, order, &levels, json),
+        Some(Command::Plot { dir }) => {
+            for p in fds_gpu::io::plot::plot_run_dir(&dir)? {
+                println!("{}", p.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn run_cmd(a: &RunArgs) -> Result<()> {
+    let cfg = a.options()?.resolve()?;
+    if !cfg.quiet {
+        println!(
+            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | out {}",
+            cfg.scenario.name(),
+            cfg.mesh,
+            cfg.order,
+            cfg.tau,
+            cfg.t_end,
+            cfg.steps,
+            cfg.re,
+            cfg.be,
+            if cfg.volume_constraint { "on" } else { "off" },
+            cfg.out.display()
+        );
+    }
+    let run = Run::new(cfg, interrupt_flag()?)?;
+    execute(run)
+}
+
+fn execute(mut run: Run) -> Result<()> {
+    let quiet = run.config.quiet;
+    if !quiet {
+        println!(
+            "  {} triangles, {} P_k nodes, {} unknowns",
+            run.surface.n_cells(),
+            run.surface.velocity.n_nodes,
+            run.stepper.n_unknowns()
+        );
+    }
+    let tty = std::io::stdout().is_terminal();
+    let bar = (!quiet && tty).then(|| {
+        let b = indicatif::ProgressBar::new(run.config.steps as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}, {per_sec}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_position(run.state.step as u64);
+        b
+    });
+    let mut last_log = std::time::Instant::now();
+    let started = std::time::Instant::now();
+    let mut report = |p: &Progress| {
+        if quiet {
+            return;
+        }
+        let msg = format!(
+            "t = {:.4}/{}  ΔA = {:.2e}  ΔV = {:.2e}  E = {:.5e}",
+            p.t, p.t_end, p.d_area, p.d_volume, p.diag.e_total
+        );
+        if let Some(b) = &bar {
+            b.set_position(p.step as u64);
+            b.set_message(msg);
+        } else if last_log.elapsed().as_secs_f64() > 5.0 || p.step == p.steps {
+            last_log = std::time::Instant::now();
+            let rate = p.step as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            println!("  step {}/{}  {msg}  ({rate:.2} steps/s)", p.step, p.steps);
+        }
+    };
+    let s = run.execute(&mut report)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let out = run.out_dir();
+    let plots = fds_gpu::io::plot::plot_run_dir(&out);
+    if !quiet {
+        println!(
+            "summary: status {} | steps {} | t = {:.4} | e_div {:.3e} | e_A {:.3e} | e_V {:.3e} | E_H {:.5} | ω {:.5} | r_S {:.4} | |Φ|max {:.1e} | wall {:.1} s (assembly {:.1}, factor {:.1}, solve {:.1}, other {:.1})",
+            s.status, s.steps, s.t_end, s.e_div, s.e_area, s.e_volume, s.e_helfrich_final, s.omega_final,
+            s.aspect_ratio_final, s.phi_max, s.wall_seconds, s.seconds.assembly, s.seconds.factorization,
+            s.seconds.solve, s.seconds.other
+        );
+        println!("  output in {}", out.display());
+        if let Err(e) = plots {
+            println!("  (plots not written: {e})");
+        }
+    }
+    if s.status == "completed" {
+        Ok(())
+    } else if s.status.starts_with("interrupted") {
+        eprintln!("{}", s.status);
+        std::process::exit(130);
+    } else {
+        bail!("{}", s.status)
+    }
+}
+
+fn mesh_info(spec: &str, order: usize, json: bool) -> Result<()> {
+    if !(1..=3).contains(&order) {
+        bail!("--order {order}: k must be 1, 2 or 3");
+    }
+    let (mesh, report, exact) = load_flat(spec)?;
+    let s = Surface::new(spec, mesh, order, exact);
+    let re = ReferenceElement::new(order);
+    let (area, volume) = verify::geometry::area_volume(&s, &re)
+        .ok_or_else(|| anyhow::anyhow!("{spec}: a curved element is inverted"))?;
+    let (h, q_s, q_t) = s.edge_stats();
+    let v_red = 6.0 * std::f64::consts::PI.sqrt() * volume / area.powf(1.5);
+    let info = serde_json::json!({
+        "mesh": spec, "order": order, "vertices": report.vertices, "triangles": report.triangles,
+        "edges": report.edges, "genus": report.genus, "closed": true, "manifold": true,
+        "orientation": if report.flipped { "outward (flipped from inward)" } else { "outward" },
+        "area": area, "volume": volume, "reduced_volume": v_red, "h": h, "q_s": q_s, "q_t_max": q_t,
+        "pk_nodes": s.velocity.n_nodes, "notices": report.notices,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&info)?);
+    } else {
+        for n in &report.notices {
+            println!("notice: {n}");
+        }
+        println!("mesh            {spec}");
+        println!("vertices        {}", report.vertices);
+        println!("triangles       {}", report.triangles);
+        println!("edges           {}", report.edges);
+        println!("genus           {}", report.genus);
+        println!("closed          yes (no boundary edges)");
+        println!("manifold        yes (edges and vertices)");
+        println!(
+            "orientation     {}",
+            info["orientation"].as_str().unwrap_or("")
+        );
+        println!("order k         {order} ({} P_k nodes)", s.velocity.n_nodes);
+        println!("area            {area:.10}");
+        println!("volume          {volume:.10}");
+        println!("reduced volume  {v_red:.6}");
+        println!("h               {h:.6}");
+        println!("q_S             {q_s:.4}");
+        println!("max q_T         {q_t:.4}");
+    }
+    Ok(())
+}
+
+fn parse_levels(s: &str) -> Result<(usize, usize)> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| anyhow::anyhow!("--levels {s}: expected A..B, e.g. 1..4"))?;
+    let (a, b): (usize, usize) = (a.trim().parse()?, b.trim().parse()?);
+    if a > b || b > 6 {
+        bail!("--levels {s}: need A ≤ B ≤ 6");
+    }
+    Ok((a, b))
+}
+
+fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()> {
+    let (a, b) = parse_levels(levels)?;
+    let eoc = verify::geometry::eoc;
+    match what {
+        VerifyKind::Geometry => {
+            if !(1..=3).contains(&k) {
+                bail!("--order {k}: k must be 1, 2 or 3");
+            }
+            let lv: Vec<_> = (a..=b)
+                .map(|l| verify::geometry::sphere_level(l, k))
+                .collect::<Result<_, _>>()?;
+            let exact = verify::geometry::perturbed_sphere_exact(400, 800);
+            let pv: Vec<_> = (a..=b)
+                .map(|l| verify::geometry::perturbed_level(l, k, exact))
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(|| anyhow::anyhow!("inverted element on the perturbed sphere"))?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(
+                        &serde_json::json!({"sphere": lv, "perturbed_sphere": pv, "perturbed_exact": {"area": exact.0, "volume": exact.1}})
+                    )?
+                );
+                return Ok(());
+            }
+            let h: Vec<f64> = lv.iter().map(|l| l.h).collect();
+            println!("unit sphere, k = {k}");
+            println!("{:>5} {:>9} {:>7} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5}", "level", "h", "tris", "|dA|", "eoc", "|dV|", "eoc", "nu", "eoc", "B+P", "eoc", "H+2", "eoc");
+            let cols: Vec<Vec<f64>> = vec![
+                lv.iter().map(|l| l.area_error).collect(),
+                lv.iter().map(|l| l.volume_error).collect(),
+                lv.iter().map(|l| l.normal_error).collect(),
+                lv.iter().map(|l| l.shape_error).collect(),
+                lv.iter().map(|l| l.curvature_error).collect(),
+            ];
+            let eocs: Vec<Vec<f64>> = cols.iter().map(|c| eoc(&h, c)).collect();
+            for (i, l) in lv.iter().enumerate() {
+                print!("{:>5} {:>9.5} {:>7}", l.level, l.h, l.triangles);
+                for (c, e) in cols.iter().zip(&eocs) {
+                    let o = if i == 0 {
+                        "-".to_string()
+                    } else {
+                        format!("{:.2}", e[i - 1])
+                    };
+                    print!(" {:>10.3e} {:>5}", c[i], o);
+                }
+                println!();
+            }
+            println!("perturbed sphere, k = {k} (exact area {:.12}, volume {:.12} from a 400×800 quadrature of the parametrization)", exact.0, exact.1);
+            let hp: Vec<f64> = pv.iter().map(|l| l.h).collect();
+            let ea: Vec<f64> = pv.iter().map(|l| l.area_error).collect();
+            let ev: Vec<f64> = pv.iter().map(|l| l.volume_error).collect();
+            let (oa, ov) = (eoc(&hp, &ea), eoc(&hp, &ev));
+            for (i, l) in pv.iter().enumerate() {
+                let f = |e: &Vec<f64>| {
+                    if i == 0 {
+                        "-".to_string()
+                    } else {
+                        format!("{:.2}", e[i - 1])
+                    }
+                };
+                println!(
+                    "{:>5} {:>9.5} {:>7} {:>10.3e} {:>5} {:>10.3e} {:>5}",
+                    l.level,
+                    l.h,
+                    l.triangles,
+                    ea[i],
+                    f(&oa),
+                    ev[i],
+                    f(&ov)
+                );
+            }
+        }
+        VerifyKind::Stokes => {
+            if !(2..=3).contains(&k) {
+                bail!("--order {k}: Taylor–Hood needs k = 2 or 3");
+            }
+            let lv: Vec<_> = (a..=b)
+                .map(|l| verify::stokes::stokes_level(l, k, 1.0))
+                .collect::<Result<_, _>>()?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&lv)?);
+                return Ok(());
+            }
+            let h: Vec<f64> = lv.iter().map(|l| l.h).collect();
+            let eu: Vec<f64> = lv.iter().map(|l| l.velocity_error).collect();
+            let ed: Vec<f64> = lv.iter().map(|l| l.divergence_error).collect();
+            let ep: Vec<f64> = lv.iter().map(|l| l.pressure_error).collect();
+            let (ou, od, op) = (eoc(&h, &eu), eoc(&h, &ed), eoc(&h, &ep));
+            println!("stationary surface Stokes on the unit sphere, Taylor–Hood P{k}/P{}, Re = 1, manufactured solution c = d = 1", k - 1);
+            println!(
+                "{:>5} {:>9} {:>8} {:>10} {:>5} {:>12} {:>5} {:>10} {:>5} {:>8}",
+                "level", "h", "dofs", "|u-uh|", "eoc", "|divu-g|", "eoc", "|p-ph|", "eoc", "secs"
+            );
+            for (i, l) in lv.iter().enumerate() {
+                let f = |e: &Vec<f64>| {
+                    if i == 0 {
+                        "-".to_string()
+                    } else {
+                        format!("{:.2}", e[i - 1])
+                    }
+                };
+                println!(
+                    "{:>5} {:>9.5} {:>8} {:>10.3e} {:>5} {:>12.3e} {:>5} {:>10.3e} {:>5} {:>8.2}",
+                    l.level,
+                    l.h,
+                    l.dofs,
+                    eu[i],
+                    f(&ou),
+                    ed[i],
+                    f(&od),
+                    ep[i],
+                    f(&op),
+                    l.seconds
+                );
+            }
+        }
+    }
+    Ok(())
+}

@@ -40,7 +40,8 @@ pub fn assemble_scalar(
         .map(|e| {
             let mut nodes = Vec::new();
             surface.cell_nodes(e, &mut nodes);
-            let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
+            let geo =
+                ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
             let mut out = vec![[0.0; 2]; nl * nl];
             for (q, g) in geo.points.iter().enumerate() {
                 let phi = &re.evals[q].values;

@@ -126,7 +126,10 @@ impl StepLayout {
         let n = FIELDS * surface.velocity.n_nodes + surface.pressure.n_nodes;
         Pattern::build(n, surface.n_cells(), self.len(), |e, l| {
             let (r, c) = self.entry(l);
-            (self.global_dof(surface, e, r), self.global_dof(surface, e, c))
+            (
+                self.global_dof(surface, e, r),
+                self.global_dof(surface, e, c),
+            )
         })
     }
 }
@@ -177,7 +180,8 @@ pub fn step_element(
     let pbase = nl * nl * PAIR_ENTRIES;
     let mut bg = vec![[0.0; 3]; nl];
     for (q, ev) in re.evals.iter().enumerate() {
-        let g = point_geometry(ev, nodes, re.quad.weights[q]).ok_or(DegenerateElement { element })?;
+        let g =
+            point_geometry(ev, nodes, re.quad.weights[q]).ok_or(DegenerateElement { element })?;
         let phi = &ev.values;
         let da = g.da;
         let nu = g.normal;
@@ -206,7 +210,8 @@ pub fn step_element(
                 let m = pa * phi[b];
                 let s = dot(ga, gb) * da;
                 let conv = if p.convection { pa * dot(gb, vq) } else { 0.0 };
-                let e = &mut out.matrix[(a * nl + b) * PAIR_ENTRIES..(a * nl + b + 1) * PAIR_ENTRIES];
+                let e =
+                    &mut out.matrix[(a * nl + b) * PAIR_ENTRIES..(a * nl + b + 1) * PAIR_ENTRIES];
                 for i in 0..3 {
                     for j in 0..3 {
                         let mut val = visc * (pr[i][j] * s + gb[i] * ga[j] * da);

@@ -56,7 +56,8 @@ pub fn assemble_stokes(
         .map(|e| {
             let mut nodes = Vec::new();
             surface.cell_nodes(e, &mut nodes);
-            let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
+            let geo =
+                ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
             let mut a = vec![0.0; nd * nd];
             let mut b = vec![0.0; nd];
             let visc = 2.0 / re_num;

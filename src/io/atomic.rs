@@ -230,9 +230,15 @@ mod tests {
     #[test]
     fn temp_name_keeps_extension() -> Result<(), IoError> {
         let t = TempFile::new(Path::new("out/energies.png"))?;
-        let name = t.path().file_name().map(|n| n.to_string_lossy().into_owned());
+        let name = t
+            .path()
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned());
         let name = name.unwrap_or_default();
-        assert!(name.starts_with(".energies.tmp-") && name.ends_with(".png"), "{name}");
+        assert!(
+            name.starts_with(".energies.tmp-") && name.ends_with(".png"),
+            "{name}"
+        );
         assert_eq!(t.path().parent(), Some(Path::new("out")));
         Ok(())
     }

@@ -305,7 +305,10 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
     let core = core.strip_prefix('C').unwrap_or(core);
     let core = core.strip_prefix('N').unwrap_or(core);
     let (count_line, counts): (usize, Vec<&str>) = if core == "OFF" {
-        if htokens.get(1).is_some_and(|t| t.eq_ignore_ascii_case("BINARY")) {
+        if htokens
+            .get(1)
+            .is_some_and(|t| t.eq_ignore_ascii_case("BINARY"))
+        {
             return Err(parse_err(
                 name,
                 Some(hline),
@@ -336,7 +339,10 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
         return Err(parse_err(
             name,
             Some(hline),
-            format!("expected the header 'OFF', found '{}'", truncate_token(keyword)),
+            format!(
+                "expected the header 'OFF', found '{}'",
+                truncate_token(keyword)
+            ),
         ));
     };
     if counts.len() < 2 || counts.len() > 3 {
@@ -376,10 +382,7 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
             return Err(parse_err(
                 name,
                 Some(no),
-                format!(
-                    "vertex {i}: expected 3 coordinates, found {}",
-                    tokens.len()
-                ),
+                format!("vertex {i}: expected 3 coordinates, found {}", tokens.len()),
             ));
         }
         vertices.push([
@@ -529,7 +532,10 @@ fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                         parse_err(
                             name,
                             Some(no),
-                            format!("face {face}: invalid vertex reference '{}'", truncate_token(token)),
+                            format!(
+                                "face {face}: invalid vertex reference '{}'",
+                                truncate_token(token)
+                            ),
                         )
                     })?;
                     *slot = match raw {
@@ -550,8 +556,8 @@ fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                 faces.push((tri, no));
             }
             "vt" | "vn" | "vp" | "l" | "p" | "o" | "g" | "s" | "mg" | "usemtl" | "mtllib"
-            | "lod" | "bevel" | "c_interp" | "d_interp" | "shadow_obj" | "trace_obj"
-            | "ctech" | "stech" | "maplib" | "usemap" | "call" | "csh" => {}
+            | "lod" | "bevel" | "c_interp" | "d_interp" | "shadow_obj" | "trace_obj" | "ctech"
+            | "stech" | "maplib" | "usemap" | "call" | "csh" => {}
             "cstype" | "deg" | "bmat" | "step" | "curv" | "curv2" | "surf" | "parm" | "trim"
             | "hole" | "scrv" | "sp" | "end" | "con" => {
                 return Err(parse_err(
@@ -725,8 +731,7 @@ fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
         )
     })?;
     let first_payload_line = reader.line();
-    drop(reader);
-    let header_end = usize::try_from(cursor.position()).unwrap_or(bytes.len());
+    let header_end = usize::try_from(reader.get_ref().position()).unwrap_or(bytes.len());
 
     let vdef = header.elements.get("vertex");
     let fdef = header.elements.get("face");
@@ -970,7 +975,10 @@ fn read_stl(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
 
     if is_text && starts_solid && !exact_binary {
         // Ascii STL. stl_io insists on "solid " with a space on the first line.
-        let first_end = bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len());
+        let first_end = bytes
+            .iter()
+            .position(|&b| b == b'\n')
+            .unwrap_or(bytes.len());
         let first = bytes.get(..first_end).unwrap_or(&[]);
         let first = first.strip_suffix(b"\r").unwrap_or(first);
         let patched: Vec<u8>;
@@ -1065,7 +1073,9 @@ fn read_stl(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
         let mut iter = stl_io::create_stl_reader(&mut cursor)
             .map_err(|e| parse_err(name, None, format!("invalid binary STL: {e}")))?;
         merged.vertices.reserve(capped(n as usize, bytes.len(), 50));
-        merged.triangles.reserve(capped(n as usize, bytes.len(), 50));
+        merged
+            .triangles
+            .reserve(capped(n as usize, bytes.len(), 50));
         for k in 0..n {
             match iter.next() {
                 Some(Ok(tri)) => merged.push_triangle(&tri),

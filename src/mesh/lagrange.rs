@@ -54,7 +54,10 @@ pub fn number_nodes(triangles: &[[usize; 3]], n_vertices: usize, m: usize) -> Nu
     for (ti, t) in triangles.iter().enumerate() {
         let start = cells.len();
         cells.extend_from_slice(t);
-        for (e, (a, b)) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])].into_iter().enumerate() {
+        for (e, (a, b)) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]
+            .into_iter()
+            .enumerate()
+        {
             let id = edge_ids[&(a.min(b), a.max(b))];
             for s in 0..per_edge {
                 let along = if a < b { s } else { per_edge - 1 - s };

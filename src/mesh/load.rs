@@ -37,7 +37,10 @@ pub fn load_flat(spec: &str) -> Result<(TriMesh, MeshReport, Option<ExactSurface
         Ok(l)
     };
     let (mut mesh, exact) = if let Some(rest) = spec.strip_prefix("sphere:") {
-        (icosphere(level(rest, "sphere")?), Some(ExactSurface::UnitSphere))
+        (
+            icosphere(level(rest, "sphere")?),
+            Some(ExactSurface::UnitSphere),
+        )
     } else if let Some(rest) = spec.strip_prefix("perturbed-sphere:") {
         (
             icosphere(level(rest, "perturbed-sphere")?),
@@ -50,7 +53,10 @@ pub fn load_flat(spec: &str) -> Result<(TriMesh, MeshReport, Option<ExactSurface
                 BUNNY_RESOLUTIONS.join(", ")
             ))
         })?;
-        (super::io::parse_off_str(text, spec)?, None)
+        (
+            super::io::read_mesh_bytes(text.as_bytes(), super::io::MeshFormat::Off, spec)?,
+            None,
+        )
     } else {
         (super::io::read_mesh_file(Path::new(spec))?, None)
     };

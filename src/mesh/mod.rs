@@ -21,4 +21,6 @@ pub mod lagrange;
 pub mod surface;
 
 pub use surface::Surface;
-// pub mod load; (enabled once io/validate land)
+pub mod load;
+
+pub use load::{load_surface, LoadError};

@@ -116,7 +116,8 @@ impl Surface {
                         norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]])
                     })
                     .collect();
-                l.iter().cloned().fold(0.0, f64::max) / l.iter().cloned().fold(f64::INFINITY, f64::min)
+                l.iter().cloned().fold(0.0, f64::max)
+                    / l.iter().cloned().fold(f64::INFINITY, f64::min)
             })
             .collect()
     }

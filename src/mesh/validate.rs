@@ -337,7 +337,10 @@ pub fn validate(mesh: &mut TriMesh, source: &str) -> Result<MeshReport, MeshErro
 
     // 10. Connected components.
     if sizes.len() > 1 {
-        return Err(MeshError::MultipleComponents { path: path(), sizes });
+        return Err(MeshError::MultipleComponents {
+            path: path(),
+            sizes,
+        });
     }
 
     // All checks passed: now modify the mesh.

@@ -1,1 +1,113 @@
-//! scene
+//! The scenes of SPEC §7: initial data, which terms they need, and run-size defaults that
+//! finish within minutes on a 2-core machine (the paper's setting is reachable by options).
+
+use crate::fe::geometry::Vec3;
+
+/// A named scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scene {
+    /// Unit sphere with initial Killing field u = (x₁, −x₀, 0); no volume constraint.
+    Killing,
+    /// Perturbed sphere r = 1 + 0.4 cos θ sin 3ψ at rest; volume constraint on.
+    PerturbedSphere,
+    /// Closed Stanford bunny (|Ω| = 0.146) at rest; volume constraint on.
+    Bunny,
+    /// Any closed surface given by `--mesh`, at rest, volume constraint on.
+    Custom,
+}
+
+/// Names accepted by `--scenario`.
+pub const SCENE_NAMES: [&str; 4] = ["killing", "perturbed-sphere", "bunny", "custom"];
+
+/// Defaults of a scene: physics from the paper, run size for a laptop.
+#[derive(Clone, Debug)]
+pub struct SceneDefaults {
+    /// Mesh argument.
+    pub mesh: &'static str,
+    /// Order k.
+    pub order: usize,
+    /// τ.
+    pub tau: f64,
+    /// T.
+    pub t_end: f64,
+    /// Re.
+    pub re: f64,
+    /// Be.
+    pub be: f64,
+    /// Volume constraint.
+    pub volume_constraint: bool,
+}
+
+impl Scene {
+    /// Parses a scene name.
+    pub fn parse(name: &str) -> Option<Scene> {
+        Some(match name {
+            "killing" => Scene::Killing,
+            "perturbed-sphere" => Scene::PerturbedSphere,
+            "bunny" => Scene::Bunny,
+            "custom" => Scene::Custom,
+            _ => return None,
+        })
+    }
+
+    /// The scene's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scene::Killing => "killing",
+            Scene::PerturbedSphere => "perturbed-sphere",
+            Scene::Bunny => "bunny",
+            Scene::Custom => "custom",
+        }
+    }
+
+    /// Defaults (see the README for the paper's setting of each scene).
+    pub fn defaults(&self) -> SceneDefaults {
+        match self {
+            Scene::Killing => SceneDefaults {
+                mesh: "sphere:2",
+                order: 2,
+                tau: 0.02,
+                t_end: 10.0,
+                re: 1.0,
+                be: 2.0,
+                volume_constraint: false,
+            },
+            Scene::PerturbedSphere => SceneDefaults {
+                mesh: "perturbed-sphere:2",
+                order: 2,
+                tau: 0.01,
+                t_end: 5.0,
+                re: 1.0,
+                be: 2.0,
+                volume_constraint: true,
+            },
+            Scene::Bunny => SceneDefaults {
+                mesh: "bunny:1500",
+                order: 2,
+                tau: 1e-4,
+                t_end: 0.01,
+                re: 1.0,
+                be: 2.0,
+                volume_constraint: true,
+            },
+            Scene::Custom => SceneDefaults {
+                mesh: "",
+                order: 2,
+                tau: 1e-3,
+                t_end: 0.1,
+                re: 1.0,
+                be: 2.0,
+                volume_constraint: true,
+            },
+        }
+    }
+
+    /// Initial velocity at a point.
+    pub fn initial_velocity(&self, x: Vec3) -> Vec3 {
+        match self {
+            Scene::Killing => [x[1], -x[0], 0.0],
+            _ => [0.0; 3],
+        }
+    }
+}

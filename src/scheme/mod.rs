@@ -1,3 +1,8 @@
 //! The time step of SPEC §5 and the diagnostics of SPEC §6.
 
 pub mod curvature;
+pub mod diagnostics;
+pub mod step;
+
+pub use diagnostics::{diagnostics, Diagnostics};
+pub use step::{State, StepParams, StepReport, Stepper};

@@ -1,9 +1,7 @@
 //! faer sparse LU with one symbolic analysis per pattern and reused numeric storage.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::lu::{
-    factorize_symbolic_lu, LuSymbolicParams, NumericLu, SymbolicLu,
-};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuSymbolicParams, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
@@ -76,8 +74,9 @@ impl LuSolver {
         let n = self.structure.nrows();
         let par = Par::rayon(0);
         if ncols > 2 {
-            self.solve_mem = MemBuffer::try_new(self.symbolic.solve_in_place_scratch::<f64>(ncols, par))
-                .map_err(|e| SolveError::Symbolic(format!("{e:?}")))?;
+            self.solve_mem =
+                MemBuffer::try_new(self.symbolic.solve_in_place_scratch::<f64>(ncols, par))
+                    .map_err(|e| SolveError::Symbolic(format!("{e:?}")))?;
         }
         // `numeric` was produced by `factorize_numeric_lu` on this symbolic structure.
         let lu = faer::sparse::linalg::lu::LuRef::new_unchecked(&self.symbolic, &self.numeric);

@@ -89,7 +89,12 @@ pub fn perturbed_sphere_exact(n_psi: usize, n_theta: usize) -> (f64, f64) {
 
 /// Errors on the unit sphere at one level and order.
 pub fn sphere_level(level: usize, k: usize) -> Result<GeometryLevel, CurvatureError> {
-    let s = Surface::new("sphere", icosphere(level), k, Some(ExactSurface::UnitSphere));
+    let s = Surface::new(
+        "sphere",
+        icosphere(level),
+        k,
+        Some(ExactSurface::UnitSphere),
+    );
     let re = ReferenceElement::new(k);
     let pi = std::f64::consts::PI;
     let (mut a, mut v, mut en, mut eb) = (0.0, 0.0, 0.0, 0.0);
@@ -103,7 +108,11 @@ pub fn sphere_level(level: usize, k: usize) -> Result<GeometryLevel, CurvatureEr
             v += g.da * dot(g.x, g.normal) / 3.0;
             let r = norm(g.x);
             let ex = [g.x[0] / r, g.x[1] / r, g.x[2] / r];
-            let d = [g.normal[0] - ex[0], g.normal[1] - ex[1], g.normal[2] - ex[2]];
+            let d = [
+                g.normal[0] - ex[0],
+                g.normal[1] - ex[1],
+                g.normal[2] - ex[2],
+            ];
             en += g.da * dot(d, d);
             let mut bp = 0.0;
             for i in 0..3 {
@@ -124,7 +133,9 @@ pub fn sphere_level(level: usize, k: usize) -> Result<GeometryLevel, CurvatureEr
             .ok_or(crate::assembly::scalar::DegenerateElement { element: e })?;
         let cell = s.velocity.cell(e);
         for (q, g) in geo.points.iter().enumerate() {
-            let hq: f64 = (0..nl).map(|j| re.evals[q].values[j] * h_nodal[cell[j]]).sum();
+            let hq: f64 = (0..nl)
+                .map(|j| re.evals[q].values[j] * h_nodal[cell[j]])
+                .sum();
             eh += g.da * (hq + 2.0).powi(2);
         }
     }

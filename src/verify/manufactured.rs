@@ -469,9 +469,11 @@ mod tests {
                 let u = m.velocity(x);
                 let pr = m.pressure(x);
                 let f = m.force(x);
+                // O(h²) ≈ 2e-7 error of the FD div_S σ, amplified by 2/Re
+                let tol = 1e-6 * (1.0 + 2.0 / m.re);
                 for i in 0..3 {
                     let fd = u[i] - 2.0 / m.re * div_sigma[i] + grad_p[i] + pr * mean_curv * y[i];
-                    eprintln!("ERR re={} {:e} {:e} {:e}", m.re, (fd - f[i]).abs(), (fd-f[i]).abs()/(1.0+f[i].abs()), (fd - f[i]).abs()/ (1.0+2.0/m.re));
+                    assert!((fd - f[i]).abs() < tol, "f[{i}]: {fd} vs {}", f[i]);
                 }
                 // g by finite differences of u as well
                 let du = fd_jacobian(|z| m.velocity(z), y, h);

@@ -45,7 +45,12 @@ pub fn stokes_level_with(
 ) -> anyhow::Result<StokesLevel> {
     let t0 = std::time::Instant::now();
     let ms = Manufactured { re: re_num, c, d };
-    let s = Surface::new("sphere", icosphere(level), k, Some(ExactSurface::UnitSphere));
+    let s = Surface::new(
+        "sphere",
+        icosphere(level),
+        k,
+        Some(ExactSurface::UnitSphere),
+    );
     let re = ReferenceElement::new(k);
     let sys = assemble_stokes(&s, &re, re_num, &|x| ms.force(x), &|x| ms.divergence(x))?;
     let mut lu = LuSolver::new(sys.pattern.symbolic())?;

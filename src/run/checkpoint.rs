@@ -1,0 +1,173 @@
+//! Checkpoints: one file, written atomically (temp file + rename), holding the resolved
+//! configuration and the exact binary state, so a resumed run is bit-identical.
+//!
+//! Layout: b"FDSCKPT1", u64 LE length of the JSON header, the header, then f64 LE arrays
+//! nodes, nodes0, u, y (3 per P_k node), h (1 per P_k node), p (1 per P_{k−1} node).
+
+use super::{Extrema, RunConfig};
+use crate::fe::geometry::Vec3;
+use crate::scheme::{Diagnostics, State};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Checkpoint file name inside a run directory.
+pub const FILE: &str = "checkpoint.bin";
+const MAGIC: &[u8; 8] = b"FDSCKPT1";
+
+/// Errors reading or writing a checkpoint.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// I/O.
+    #[error(transparent)]
+    Io(#[from] crate::io::atomic::IoError),
+    /// The file is not a valid checkpoint.
+    #[error("checkpoint {path}: {msg}")]
+    Invalid {
+        /// Path.
+        path: String,
+        /// What is wrong.
+        msg: String,
+    },
+}
+
+/// Everything needed to continue a run.
+#[derive(Clone, Debug)]
+pub struct Checkpoint {
+    /// Resolved configuration.
+    pub config: RunConfig,
+    /// State (u, y, h, p, step, t, λ).
+    pub state: State,
+    /// X^n.
+    pub nodes: Vec<Vec3>,
+    /// X⁰.
+    pub nodes0: Vec<Vec3>,
+    /// Diagnostics at t = 0.
+    pub diag0: Diagnostics,
+    /// Running extrema.
+    pub extrema: Extrema,
+    /// Wall seconds so far.
+    pub wall_seconds: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Header {
+    config: RunConfig,
+    step: usize,
+    t: f64,
+    lambda: f64,
+    n_nodes: usize,
+    n_pressure: usize,
+    diag0: Diagnostics,
+    extrema: Extrema,
+    wall_seconds: f64,
+}
+
+/// Writes a checkpoint atomically.
+pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
+    let header = Header {
+        config: ck.config.clone(),
+        step: ck.state.step,
+        t: ck.state.t,
+        lambda: ck.state.lambda,
+        n_nodes: ck.nodes.len(),
+        n_pressure: ck.state.p.len(),
+        diag0: ck.diag0,
+        extrema: ck.extrema,
+        wall_seconds: ck.wall_seconds,
+    };
+    let json = serde_json::to_vec(&header).map_err(|e| CheckpointError::Invalid {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    })?;
+    let n = ck.nodes.len();
+    let mut buf = Vec::with_capacity(16 + json.len() + 8 * (14 * n + ck.state.p.len()));
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    buf.extend_from_slice(&json);
+    for arr in [&ck.nodes, &ck.nodes0, &ck.state.u, &ck.state.y] {
+        for v in arr.iter() {
+            for c in v {
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+    }
+    for v in ck.state.h.iter().chain(&ck.state.p) {
+        buf.extend_from_slice(&v.to_le_bytes());
+    }
+    crate::io::atomic::write_atomic(path, &buf)?;
+    Ok(())
+}
+
+/// Reads and checks a checkpoint.
+pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let bad = |msg: &str| CheckpointError::Invalid {
+        path: path.display().to_string(),
+        msg: msg.to_string(),
+    };
+    let bytes = std::fs::read(path).map_err(|e| bad(&format!("cannot read: {e}")))?;
+    if bytes.len() < 16 || &bytes[..8] != MAGIC {
+        return Err(bad("not an fds-gpu checkpoint (bad magic)"));
+    }
+    let mut len8 = [0u8; 8];
+    len8.copy_from_slice(&bytes[8..16]);
+    let hlen = u64::from_le_bytes(len8) as usize;
+    let hend = 16usize
+        .checked_add(hlen)
+        .filter(|&e| e <= bytes.len())
+        .ok_or_else(|| bad("truncated header"))?;
+    let h: Header =
+        serde_json::from_slice(&bytes[16..hend]).map_err(|e| bad(&format!("header: {e}")))?;
+    let n = h.n_nodes;
+    let need = n
+        .checked_mul(13)
+        .and_then(|x| x.checked_add(h.n_pressure))
+        .and_then(|x| x.checked_mul(8))
+        .ok_or_else(|| bad("sizes overflow"))?;
+    if bytes.len() - hend != need {
+        return Err(bad(&format!(
+            "expected {need} bytes of state after the header, found {}",
+            bytes.len() - hend
+        )));
+    }
+    let mut vals = bytes[hend..].chunks_exact(8).map(|c| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(c);
+        f64::from_le_bytes(b)
+    });
+    let mut vec3 = |count: usize| -> Vec<Vec3> {
+        (0..count)
+            .map(|_| {
+                [
+                    vals.next().unwrap_or(f64::NAN),
+                    vals.next().unwrap_or(f64::NAN),
+                    vals.next().unwrap_or(f64::NAN),
+                ]
+            })
+            .collect()
+    };
+    let nodes = vec3(n);
+    let nodes0 = vec3(n);
+    let u = vec3(n);
+    let y = vec3(n);
+    let hvals: Vec<f64> = (0..n).map(|_| vals.next().unwrap_or(f64::NAN)).collect();
+    let p: Vec<f64> = (0..h.n_pressure)
+        .map(|_| vals.next().unwrap_or(f64::NAN))
+        .collect();
+    Ok(Checkpoint {
+        config: h.config,
+        state: State {
+            step: h.step,
+            t: h.t,
+            u,
+            y,
+            h: hvals,
+            p,
+            lambda: h.lambda,
+        },
+        nodes,
+        nodes0,
+        diag0: h.diag0,
+        extrema: h.extrema,
+        wall_seconds: h.wall_seconds,
+    })
+}

@@ -1,0 +1,320 @@
+//! One semi-implicit Euler step n → n+1 of SPEC §5, with the volume multiplier λ from one
+//! factorization and two right-hand sides.
+
+use crate::assembly::pattern::Pattern;
+use crate::assembly::scalar::DegenerateElement;
+use crate::assembly::step::{field, step_element, ElementOutput, KernelParams, StepLayout, FIELDS};
+use crate::fe::geometry::{ReferenceElement, Vec3};
+use crate::mesh::Surface;
+use crate::solve::{LuSolver, SolveError};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Relative threshold ε of the λ guard of SPEC §9: λ = 0 when |Φ_δ| < ε τ |S|.
+pub const LAMBDA_GUARD_EPS: f64 = 1e-3;
+
+/// Physical and numerical parameters of a step.
+#[derive(Clone, Copy, Debug)]
+pub struct StepParams {
+    /// τ.
+    pub tau: f64,
+    /// Re.
+    pub re: f64,
+    /// Be.
+    pub be: f64,
+    /// Whether the enclosed volume is held by λ.
+    pub volume_constraint: bool,
+}
+
+/// The evolving unknowns (X lives in the surface's nodes).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct State {
+    /// Steps taken.
+    pub step: usize,
+    /// Time.
+    pub t: f64,
+    /// Velocity at the P_k nodes.
+    pub u: Vec<Vec3>,
+    /// Last mesh update Y^n.
+    pub y: Vec<Vec3>,
+    /// Mean curvature H at the P_k nodes.
+    pub h: Vec<f64>,
+    /// Pressure at the P_{k−1} nodes.
+    pub p: Vec<f64>,
+    /// Last λ.
+    pub lambda: f64,
+}
+
+/// What one step measured about its own solve.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepReport {
+    /// λ used.
+    pub lambda: f64,
+    /// |Φ(λ)| = |∫ u·ν| after the correction.
+    pub phi: f64,
+    /// Φ_δ = ∫ u_δ·ν.
+    pub phi_delta: f64,
+    /// True if the λ guard set λ = 0.
+    pub lambda_guarded: bool,
+    /// ∫ |u| on S^n (scale for |Φ|).
+    pub u_l1: f64,
+    /// ‖div_P u^{n+1}‖_{L²(S^n)}.
+    pub div_error: f64,
+    /// Seconds: assembly (kernel + scatter), factorization, solve, other.
+    pub seconds: [f64; 4],
+}
+
+/// Errors of a step.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    /// An element inverted.
+    #[error(transparent)]
+    Degenerate(#[from] DegenerateElement),
+    /// The linear solve failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+}
+
+/// Everything that is built once per run and reused every step.
+pub struct Stepper {
+    /// Reference element.
+    pub re: ReferenceElement,
+    /// Local layout.
+    pub layout: StepLayout,
+    /// Fixed pattern and scatter map.
+    pub pattern: Pattern,
+    /// Local → global unknowns, `layout.local_dofs()` per element.
+    pub dofs: Vec<u32>,
+    lu: LuSolver,
+    elem_mat: Vec<f64>,
+    elem_rhs: Vec<f64>,
+    elem_rhs_l: Vec<f64>,
+    /// Matrix values on the pattern (the last assembled A^n).
+    pub values: Vec<f64>,
+    /// Right-hand sides, column major (r, b_λ).
+    pub rhs: Vec<f64>,
+    /// Step parameters.
+    pub params: StepParams,
+}
+
+impl Stepper {
+    /// Builds pattern, scatter map, symbolic factorization and buffers for this surface.
+    pub fn new(surface: &Surface, params: StepParams) -> Result<Self, SolveError> {
+        let re = ReferenceElement::new(surface.order());
+        let layout = StepLayout::new(&re);
+        let pattern = layout.pattern(surface);
+        let ld = layout.local_dofs();
+        let mut dofs = Vec::with_capacity(surface.n_cells() * ld);
+        for e in 0..surface.n_cells() {
+            for d in 0..ld {
+                dofs.push(layout.global_dof(surface, e, d) as u32);
+            }
+        }
+        let lu = LuSolver::new(pattern.symbolic())?;
+        let ne = surface.n_cells();
+        Ok(Self {
+            elem_mat: vec![0.0; ne * layout.len()],
+            elem_rhs: vec![0.0; ne * ld],
+            elem_rhs_l: vec![0.0; ne * ld],
+            values: vec![0.0; pattern.nnz()],
+            rhs: vec![0.0; 2 * pattern.n],
+            re,
+            layout,
+            pattern,
+            dofs,
+            lu,
+            params,
+        })
+    }
+
+    /// Number of unknowns.
+    pub fn n_unknowns(&self) -> usize {
+        self.pattern.n
+    }
+
+    /// Assembles A^n, r^n and b_λ on the current surface (CPU twin, rayon over elements).
+    pub fn assemble(&mut self, surface: &Surface, state: &State) -> Result<(), StepError> {
+        let p = self.params;
+        let convection = state
+            .u
+            .iter()
+            .chain(state.y.iter())
+            .any(|v| v[0] != 0.0 || v[1] != 0.0 || v[2] != 0.0);
+        let kp = KernelParams {
+            tau: p.tau,
+            re: p.re,
+            be: p.be,
+            convection,
+        };
+        let (lm, ld) = (self.layout.len(), self.layout.local_dofs());
+        let re = &self.re;
+        let layout = &self.layout;
+        let tau = p.tau;
+        self.elem_mat
+            .par_chunks_mut(lm)
+            .zip(self.elem_rhs.par_chunks_mut(ld))
+            .zip(self.elem_rhs_l.par_chunks_mut(ld))
+            .enumerate()
+            .try_for_each_init(
+                || (Vec::new(), Vec::new(), Vec::new()),
+                |(nodes, u, v), (e, ((m, r), rl))| {
+                    let cell = surface.velocity.cell(e);
+                    nodes.clear();
+                    u.clear();
+                    v.clear();
+                    for &g in cell {
+                        nodes.push(surface.nodes[g]);
+                        let (ug, yg) = (state.u[g], state.y[g]);
+                        u.push(ug);
+                        v.push([
+                            ug[0] - yg[0] / tau,
+                            ug[1] - yg[1] / tau,
+                            ug[2] - yg[2] / tau,
+                        ]);
+                    }
+                    step_element(
+                        re,
+                        layout,
+                        &kp,
+                        e,
+                        nodes,
+                        u,
+                        v,
+                        ElementOutput {
+                            matrix: m,
+                            rhs: r,
+                            rhs_lambda: rl,
+                        },
+                    )
+                },
+            )?;
+        self.pattern.scatter(&self.elem_mat, &mut self.values);
+        let n = self.pattern.n;
+        self.rhs.iter_mut().for_each(|x| *x = 0.0);
+        let (r0, r1) = self.rhs.split_at_mut(n);
+        for ((d, a), b) in self.dofs.iter().zip(&self.elem_rhs).zip(&self.elem_rhs_l) {
+            r0[*d as usize] += a;
+            r1[*d as usize] += b;
+        }
+        Ok(())
+    }
+
+    /// Takes one step: assemble, factor, solve with (r, b_λ), fix λ, move the mesh.
+    pub fn step(
+        &mut self,
+        surface: &mut Surface,
+        state: &mut State,
+    ) -> Result<StepReport, StepError> {
+        let t0 = Instant::now();
+        self.assemble(surface, state)?;
+        let t1 = Instant::now();
+        self.lu.factor(&self.values)?;
+        let t2 = Instant::now();
+        let n = self.pattern.n;
+        let p = self.params;
+        // Φ(x) = ∫ u·ν = −(b_λ · x)/τ, since b_λ = −τ(ν, φ) on the velocity rows only.
+        let w: Vec<f64> = self.rhs[n..].iter().map(|b| -b / p.tau).collect();
+        let ncols = if p.volume_constraint { 2 } else { 1 };
+        self.lu.solve_in_place(&mut self.rhs[..ncols * n], ncols)?;
+        let t3 = Instant::now();
+        let dotw = |x: &[f64]| -> f64 { w.iter().zip(x).map(|(a, b)| a * b).sum() };
+        let phi0 = dotw(&self.rhs[..n]);
+        let mut report = StepReport::default();
+        let mut lambda = 0.0;
+        if p.volume_constraint {
+            let phid = dotw(&self.rhs[n..2 * n]);
+            report.phi_delta = phid;
+            let area = surface_area(surface, &self.re);
+            if phid.abs() < LAMBDA_GUARD_EPS * p.tau * area {
+                report.lambda_guarded = true;
+            } else {
+                lambda = -phi0 / phid;
+            }
+            let (x0, xd) = self.rhs.split_at_mut(n);
+            for (a, b) in x0.iter_mut().zip(xd.iter()) {
+                *a += lambda * b;
+            }
+        }
+        let x = &self.rhs[..n];
+        report.lambda = lambda;
+        report.phi = dotw(x).abs();
+        let nv = surface.velocity.n_nodes;
+        for g in 0..nv {
+            let b = FIELDS * g;
+            state.u[g] = [x[b], x[b + 1], x[b + 2]];
+            state.h[g] = x[b + field::H];
+            state.y[g] = [x[b + field::Y], x[b + field::Y + 1], x[b + field::Y + 2]];
+        }
+        for (j, pj) in state.p.iter_mut().enumerate() {
+            *pj = x[FIELDS * nv + j];
+        }
+        // ‖div_P u^{n+1}‖ and ∫|u| on S^n, where (D) was imposed.
+        let (div, ul1) = divergence_error(surface, &self.re, &state.u)?;
+        report.div_error = div;
+        report.u_l1 = ul1;
+        for (xg, yg) in surface.nodes.iter_mut().zip(&state.y) {
+            for c in 0..3 {
+                xg[c] += yg[c];
+            }
+        }
+        state.lambda = lambda;
+        state.step += 1;
+        state.t += p.tau;
+        let t4 = Instant::now();
+        report.seconds = [
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            (t3 - t2).as_secs_f64(),
+            (t4 - t3).as_secs_f64(),
+        ];
+        Ok(report)
+    }
+}
+
+/// |S| of the current surface (elements that fail to evaluate contribute nothing; the
+/// assembly has already rejected inverted elements).
+pub fn surface_area(surface: &Surface, re: &ReferenceElement) -> f64 {
+    (0..surface.n_cells())
+        .into_par_iter()
+        .map_init(Vec::new, |nodes, e| {
+            surface.cell_nodes(e, nodes);
+            crate::fe::geometry::ElementGeometry::compute(re, nodes).map_or(0.0, |g| g.area())
+        })
+        .sum()
+}
+
+/// (‖div_P u‖_{L²}, ∫|u|) on the current surface.
+pub fn divergence_error(
+    surface: &Surface,
+    re: &ReferenceElement,
+    u: &[Vec3],
+) -> Result<(f64, f64), DegenerateElement> {
+    let parts: Result<Vec<(f64, f64)>, DegenerateElement> = (0..surface.n_cells())
+        .into_par_iter()
+        .map_init(Vec::new, |nodes, e| {
+            surface.cell_nodes(e, nodes);
+            let geo = crate::fe::geometry::ElementGeometry::compute(re, nodes)
+                .ok_or(DegenerateElement { element: e })?;
+            let cell = surface.velocity.cell(e);
+            let (mut d2, mut l1) = (0.0, 0.0);
+            for (q, g) in geo.points.iter().enumerate() {
+                let phi = &re.evals[q].values;
+                let mut div = 0.0;
+                let mut uq = [0.0; 3];
+                for (a, &gn) in cell.iter().enumerate() {
+                    for c in 0..3 {
+                        div += g.grads[a][c] * u[gn][c];
+                        uq[c] += phi[a] * u[gn][c];
+                    }
+                }
+                d2 += g.da * div * div;
+                l1 += g.da * crate::fe::geometry::norm(uq);
+            }
+            Ok((d2, l1))
+        })
+        .collect();
+    let (d2, l1) = parts?
+        .iter()
+        .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    Ok((d2.sqrt(), l1))
+}

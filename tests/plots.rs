@@ -23,6 +23,17 @@ fn assert_png(path: &Path) {
         path.display(),
         bytes.len()
     );
+    keep(path);
+}
+
+/// Copies the plot to `$FDS_PLOT_TEST_OUT` (if set) so a person can look at it.
+fn keep(path: &Path) {
+    if let Some(out) = std::env::var_os("FDS_PLOT_TEST_OUT") {
+        let out = Path::new(&out);
+        std::fs::create_dir_all(out).expect("create FDS_PLOT_TEST_OUT");
+        let name = path.file_name().expect("file name");
+        std::fs::copy(path, out.join(name)).expect("copy plot");
+    }
 }
 
 fn no_temp_files(dir: &Path) {

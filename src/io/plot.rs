@@ -10,10 +10,11 @@
 //! Non-finite values are never plotted: a line is broken where a value is missing or
 //! non-finite (and, on a log axis, where it is not positive).
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -198,14 +199,14 @@ fn tidy_sci(s: String) -> String {
     }
 }
 
-/// Tick label for a linear axis spanning `span`, with just enough digits to tell
-/// neighbouring ticks apart.
-fn lin_label(v: f64, span: f64) -> String {
-    if v == 0.0 || v.abs() < span * 1e-9 {
+/// Tick label for a linear axis whose ticks are `step` apart, with just enough digits
+/// to tell neighbouring ticks apart.
+fn lin_label(v: f64, step: f64) -> String {
+    if v == 0.0 || v.abs() < step * 1e-6 {
         return "0".to_string();
     }
     let mag = v.abs().log10().floor();
-    let res = (span / 10.0).log10().floor();
+    let res = step.log10().floor();
     if mag >= 5.0 || mag < -3.0 {
         let sig = ((mag - res) as i64 + 1).clamp(1, 15) as usize;
         tidy_sci(format!("{:.*e}", sig - 1, v))
@@ -215,32 +216,254 @@ fn lin_label(v: f64, span: f64) -> String {
     }
 }
 
-/// Tick label for a logarithmic axis (two significant digits).
-fn log_label(v: f64) -> String {
-    let r: f64 = format!("{v:.1e}").parse().unwrap_or(v);
-    if (1e-3..1e4).contains(&r.abs()) {
+/// A value rounded to `sig` significant digits: plain in [1e-3, 1e4), else scientific.
+fn value_label(v: f64, sig: usize) -> String {
+    let sci = format!("{:.*e}", sig.saturating_sub(1), v);
+    let r: f64 = sci.parse().unwrap_or(v);
+    if r == 0.0 || (1e-3..1e4).contains(&r.abs()) {
         format!("{r}")
     } else {
-        tidy_sci(format!("{v:.1e}"))
+        tidy_sci(sci)
     }
 }
 
-/// A coordinate axis: linear or logarithmic over `range`.
+/// Tick label for a logarithmic axis (two significant digits).
+fn log_label(v: f64) -> String {
+    value_label(v, 2)
+}
+
+/// "Nice" linear ticks (steps of 1, 2 or 5 × 10^k) in `[lo, hi]`, at most about
+/// `max_n` of them: `(step, major ticks, minor ticks)`.
+fn lin_ticks(lo: f64, hi: f64, max_n: usize) -> (f64, Vec<f64>, Vec<f64>) {
+    let span = hi - lo;
+    let raw = span / max_n as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let (mut step, mut minor_div) = (10.0 * mag, 5.0);
+    for (m, div) in [(1.0, 5.0), (2.0, 4.0), (5.0, 5.0)] {
+        if span / (m * mag) <= max_n as f64 {
+            (step, minor_div) = (m * mag, div);
+            break;
+        }
+    }
+    let along = |step: f64| -> Vec<f64> {
+        let (k0, k1) = ((lo / step).ceil(), (hi / step).floor());
+        if !(k0.is_finite() && k1.is_finite()) || k1 - k0 > 1000.0 {
+            return Vec::new();
+        }
+        let mut v = Vec::new();
+        let mut k = k0;
+        while k <= k1 {
+            v.push(k * step);
+            k += 1.0;
+        }
+        v
+    };
+    (step, along(step), along(step / minor_div))
+}
+
+/// Logarithmic ticks in `[lo, hi]` (positive): `(major ticks, minor ticks)`. Majors are
+/// powers of ten (every few decades over a wide range), with 2 and 5 added when the
+/// range spans less than about two decades.
+fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    let (d0, d1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let decades = (d1 - d0).max(1);
+    let every = (decades + 9) / 10;
+    let inside = |v: f64| v >= lo * (1.0 - 1e-12) && v <= hi * (1.0 + 1e-12);
+    let mut major: Vec<f64> = (d0..=d1)
+        .filter(|d| d.rem_euclid(every) == 0)
+        .map(|d| 10f64.powi(d))
+        .filter(|&v| inside(v))
+        .collect();
+    let mut minor = Vec::new();
+    if decades <= 30 {
+        for d in d0..=d1 {
+            for m in 1..10 {
+                let v = m as f64 * 10f64.powi(d);
+                if inside(v) {
+                    minor.push(v);
+                }
+            }
+        }
+    }
+    if major.len() < 3 && decades <= 3 {
+        for d in d0..=d1 {
+            for m in [2.0, 5.0] {
+                let v = m * 10f64.powi(d);
+                if inside(v) {
+                    major.push(v);
+                }
+            }
+        }
+        major.sort_by(f64::total_cmp);
+    }
+    (major, minor)
+}
+
+/// How an axis labels its ticks.
 #[derive(Clone, Copy)]
+enum TickLabels {
+    /// Linear ticks `step` apart.
+    Linear(f64),
+    /// Logarithmic ticks.
+    Log,
+    /// Ticks at data coordinates (heatmap grids): three significant digits.
+    Values,
+}
+
+/// A coordinate axis: linear or logarithmic over `range`, with its ticks.
+#[derive(Clone)]
 struct Axis {
     log: bool,
     range: (f64, f64),
+    major: Vec<f64>,
+    minor: Vec<f64>,
+    labels: TickLabels,
 }
 
 impl Axis {
-    fn label(&self, v: f64) -> String {
-        if self.log {
-            log_label(v)
+    /// A linear (`log == false`) or logarithmic axis over `range` with automatic ticks.
+    fn new(log: bool, range: (f64, f64)) -> Self {
+        if log {
+            let (major, minor) = log_ticks(range.0, range.1);
+            Axis {
+                log,
+                range,
+                major,
+                minor,
+                labels: TickLabels::Log,
+            }
         } else {
-            lin_label(v, self.range.1 - self.range.0)
+            let (step, major, minor) = lin_ticks(range.0, range.1, 10);
+            Axis {
+                log,
+                range,
+                major,
+                minor,
+                labels: TickLabels::Linear(step),
+            }
+        }
+    }
+
+    /// An axis whose labelled ticks are the grid coordinates `at` (thinned out when there
+    /// are many), without minor ticks.
+    fn at_values(log: bool, range: (f64, f64), at: &[f64]) -> Self {
+        let every = at.len().div_ceil(15).max(1);
+        Axis {
+            log,
+            range,
+            major: at.iter().step_by(every).copied().collect(),
+            minor: Vec::new(),
+            labels: TickLabels::Values,
+        }
+    }
+
+    fn label(&self, v: f64) -> String {
+        match self.labels {
+            TickLabels::Linear(step) => lin_label(v, step),
+            TickLabels::Log => log_label(v),
+            TickLabels::Values => value_label(v, 3),
         }
     }
 }
+
+/// A linear or logarithmic coordinate with our own tick positions. (plotters'
+/// `WithKeyPoints` loses the default value formatter that mesh drawing requires.)
+struct Ticked<R> {
+    inner: R,
+    major: Vec<f64>,
+    minor: Vec<f64>,
+}
+
+impl<R: Ranged<ValueType = f64>> Ranged for Ticked<R> {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            self.minor.clone()
+        } else {
+            self.major.clone()
+        }
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.inner.range()
+    }
+
+    fn axis_pixel_range(&self, limit: (i32, i32)) -> Range<i32> {
+        self.inner.axis_pixel_range(limit)
+    }
+}
+
+impl Axis {
+    fn linear(&self) -> Ticked<RangedCoordf64> {
+        Ticked {
+            inner: RangedCoordf64::from(self.range.0..self.range.1),
+            major: self.major.clone(),
+            minor: self.minor.clone(),
+        }
+    }
+
+    fn logarithmic(&self) -> Ticked<LogCoord<f64>> {
+        Ticked {
+            inner: LogCoord::from((self.range.0..self.range.1).log_scale()),
+            major: self.major.clone(),
+            minor: self.minor.clone(),
+        }
+    }
+}
+
+/// Evaluates `$body` with `$xc`/`$yc` bound to the coordinates of the axes `$ax`/`$ay`
+/// (each linear or logarithmic): plotters needs the concrete types.
+macro_rules! with_coords {
+    ($ax:expr, $ay:expr, |$xc:ident, $yc:ident| $body:expr) => {{
+        let (ax, ay): (&Axis, &Axis) = (&$ax, &$ay);
+        match (ax.log, ay.log) {
+            (false, false) => {
+                let ($xc, $yc) = (ax.linear(), ay.linear());
+                $body
+            }
+            (false, true) => {
+                let ($xc, $yc) = (ax.linear(), ay.logarithmic());
+                $body
+            }
+            (true, false) => {
+                let ($xc, $yc) = (ax.logarithmic(), ay.linear());
+                $body
+            }
+            (true, true) => {
+                let ($xc, $yc) = (ax.logarithmic(), ay.logarithmic());
+                $body
+            }
+        }
+    }};
+}
+
+/// Line colours (the "tab10" palette: distinct, readable on white).
+const COLORS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// Colours and dash lengths (pixels) of reference lines.
+const REF_STYLES: [(RGBColor, u32); 4] = [
+    (RGBColor(0, 0, 0), 10),
+    (RGBColor(100, 100, 100), 4),
+    (RGBColor(0, 0, 140), 16),
+    (RGBColor(140, 0, 0), 7),
+];
 
 /// A dashed reference power law `y = c·x^slope`, already clipped to the axes.
 struct RefLine {
@@ -259,58 +482,27 @@ struct Labels<'a> {
 fn draw_lines(
     area: &Area<'_>,
     labels: &Labels,
-    ax: Axis,
-    ay: Axis,
+    ax: &Axis,
+    ay: &Axis,
     series: &[Prepared],
     refs: &[RefLine],
 ) -> Result<(), String> {
-    let (x0, x1) = ax.range;
-    let (y0, y1) = ay.range;
-    match (ax.log, ay.log) {
-        (false, false) => draw_lines_in(
-            area,
-            labels,
-            (ax, ay),
-            RangedCoordf64::from(x0..x1),
-            RangedCoordf64::from(y0..y1),
-            series,
-            refs,
-        ),
-        (false, true) => draw_lines_in(
-            area,
-            labels,
-            (ax, ay),
-            RangedCoordf64::from(x0..x1),
-            LogCoord::from((y0..y1).log_scale()),
-            series,
-            refs,
-        ),
-        (true, false) => draw_lines_in(
-            area,
-            labels,
-            (ax, ay),
-            LogCoord::from((x0..x1).log_scale()),
-            RangedCoordf64::from(y0..y1),
-            series,
-            refs,
-        ),
-        (true, true) => draw_lines_in(
-            area,
-            labels,
-            (ax, ay),
-            LogCoord::from((x0..x1).log_scale()),
-            LogCoord::from((y0..y1).log_scale()),
-            series,
-            refs,
-        ),
-    }
+    with_coords!(ax, ay, |xc, yc| draw_lines_in(
+        area,
+        labels,
+        (ax, ay),
+        xc,
+        yc,
+        series,
+        refs
+    ))
 }
 
 /// The body of [`draw_lines`] for concrete coordinate types.
 fn draw_lines_in<X, Y>(
     area: &Area<'_>,
     labels: &Labels,
-    (ax, ay): (Axis, Axis),
+    (ax, ay): (&Axis, &Axis),
     xc: X,
     yc: Y,
     series: &[Prepared],
@@ -342,7 +534,7 @@ where
 
     let mut any = false;
     for (i, s) in series.iter().enumerate() {
-        let color = Palette99::pick(i).to_rgba();
+        let color = COLORS[i % COLORS.len()];
         let style = color.stroke_width(2);
         let has_data = !s.segments.is_empty();
         any |= has_data;
@@ -370,13 +562,21 @@ where
             )
             .map_err(pe)?;
     }
-    for r in refs {
-        let style = BLACK.mix(0.7).stroke_width(1);
+    for (i, r) in refs.iter().enumerate() {
+        let (color, dash) = REF_STYLES[i % REF_STYLES.len()];
+        let style = color.stroke_width(2);
+        let gap = dash.min(6);
         chart
-            .draw_series(DashedLineSeries::new(r.points, 10, 6, style))
+            .draw_series(DashedLineSeries::new(r.points, dash, gap, style))
             .map_err(pe)?
             .label(r.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+            .legend(move |(x, y)| {
+                let d = dash.clamp(4, 10) as i32;
+                let g = gap as i32;
+                EmptyElement::at((x, y))
+                    + PathElement::new(vec![(0, 0), (d, 0)], style)
+                    + PathElement::new(vec![(d + g, 0), (2 * d + g, 0)], style)
+            });
     }
     if !series.is_empty() || !refs.is_empty() {
         chart
@@ -420,21 +620,15 @@ pub fn line_plot(
     let prepared = prepare(path, series, |_, y| !log_y || y > 0.0)?;
     let xs = min_max(prepared.iter().flat_map(|p| p.points().map(|q| q.0)));
     let ys = min_max(prepared.iter().flat_map(|p| p.points().map(|q| q.1)));
-    let ax = Axis {
-        log: false,
-        range: lin_range(xs),
-    };
-    let ay = Axis {
-        log: log_y,
-        range: if log_y { log_range(ys) } else { lin_range(ys) },
-    };
+    let ax = Axis::new(false, lin_range(xs));
+    let ay = Axis::new(log_y, if log_y { log_range(ys) } else { lin_range(ys) });
     let labels = Labels {
         title,
         x: x_label,
         y: y_label,
     };
     render_png(path, |area| {
-        draw_lines(area, &labels, ax, ay, &prepared, &[])
+        draw_lines(area, &labels, &ax, &ay, &prepared, &[])
     })
 }
 
@@ -486,14 +680,8 @@ pub fn loglog_plot(
     let prepared = prepare(path, series, |x, y| x > 0.0 && y > 0.0)?;
     let xs = min_max(prepared.iter().flat_map(|p| p.points().map(|q| q.0)));
     let ys = min_max(prepared.iter().flat_map(|p| p.points().map(|q| q.1)));
-    let ax = Axis {
-        log: true,
-        range: log_range(xs),
-    };
-    let ay = Axis {
-        log: true,
-        range: log_range(ys),
-    };
+    let ax = Axis::new(true, log_range(xs));
+    let ay = Axis::new(true, log_range(ys));
     let anchor = prepared
         .iter()
         .find_map(|p| p.points().last().copied())
@@ -518,7 +706,7 @@ pub fn loglog_plot(
         y: y_label,
     };
     render_png(path, |area| {
-        draw_lines(area, &labels, ax, ay, &prepared, &refs)
+        draw_lines(area, &labels, &ax, &ay, &prepared, &refs)
     })
 }
 
@@ -671,14 +859,9 @@ pub fn heatmap(
     };
     let xe = cell_edges(xs, log_axes);
     let ye = cell_edges(ys, log_axes);
-    let ax = Axis {
-        log: log_axes,
-        range: min_max(xe.iter().copied()).unwrap_or((1.0, 10.0)),
-    };
-    let ay = Axis {
-        log: log_axes,
-        range: min_max(ye.iter().copied()).unwrap_or((1.0, 10.0)),
-    };
+    let range = |e: &[f64]| min_max(e.iter().copied()).unwrap_or((1.0, 10.0));
+    let ax = Axis::at_values(log_axes, range(&xe), xs);
+    let ay = Axis::at_values(log_axes, range(&ye), ys);
     let labels = Labels {
         title,
         x: x_label,
@@ -693,27 +876,14 @@ pub fn heatmap(
     };
     render_png(path, |area| {
         let (main, bar) = area.split_horizontally(WIDTH - 150);
-        let (x0, x1) = ax.range;
-        let (y0, y1) = ay.range;
-        if log_axes {
-            draw_heat_in(
-                &main,
-                &labels,
-                (ax, ay),
-                LogCoord::from((x0..x1).log_scale()),
-                LogCoord::from((y0..y1).log_scale()),
-                &grid,
-            )?;
-        } else {
-            draw_heat_in(
-                &main,
-                &labels,
-                (ax, ay),
-                RangedCoordf64::from(x0..x1),
-                RangedCoordf64::from(y0..y1),
-                &grid,
-            )?;
-        }
+        with_coords!(ax, ay, |xc, yc| draw_heat_in(
+            &main,
+            &labels,
+            (&ax, &ay),
+            xc,
+            yc,
+            &grid
+        ))?;
         draw_color_bar(&bar, scale)
     })
 }
@@ -731,7 +901,7 @@ struct HeatGrid<'a> {
 fn draw_heat_in<X, Y>(
     area: &Area<'_>,
     labels: &Labels,
-    (ax, ay): (Axis, Axis),
+    (ax, ay): (&Axis, &Axis),
     xc: X,
     yc: Y,
     g: &HeatGrid,
@@ -798,7 +968,7 @@ where
                 .pos(Pos::new(HPos::Center, VPos::Center));
             chart
                 .draw_series(std::iter::once(Text::new(
-                    tidy_sci(format!("{v:.2e}")),
+                    value_label(v, 3),
                     (centre(g.xe, ix, ax.log), centre(g.ye, iy, ay.log)),
                     style,
                 )))
@@ -819,16 +989,24 @@ fn draw_color_bar(area: &Area<'_>, scale: Option<ColorScale>) -> Result<(), Stri
         (s.lo - 0.5, s.lo + 0.5)
     };
     let caption = if s.log { "log10(value)" } else { "value" };
+    let (step, major, _) = lin_ticks(lo, hi, 8);
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 16))
         .margin_top(60)
         .margin_bottom(75)
         .margin_right(10)
         .y_label_area_size(80)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .build_cartesian_2d(
+            0.0..1.0,
+            Ticked {
+                inner: RangedCoordf64::from(lo..hi),
+                major,
+                minor: Vec::new(),
+            },
+        )
         .map_err(pe)?;
     let span = hi - lo;
-    let yfmt = |v: &f64| lin_label(*v, span);
+    let yfmt = |v: &f64| lin_label(*v, step);
     chart
         .configure_mesh()
         .disable_mesh()
@@ -1001,14 +1179,24 @@ mod tests {
 
     #[test]
     fn labels_are_distinct_and_short() {
-        let span = 1e-6;
-        let a = lin_label(1000.0, span);
-        let b = lin_label(1000.0 + 2e-7, span);
-        assert_ne!(a, b);
-        assert_eq!(lin_label(0.2, 1.0), "0.2");
-        assert_eq!(lin_label(2.5e-6, 1e-5), "2.5e-6");
+        let (step, ticks, _) = lin_ticks(1000.0, 1000.0 + 1e-6, 10);
+        let labels: Vec<String> = ticks.iter().map(|&v| lin_label(v, step)).collect();
+        for w in labels.windows(2) {
+            assert_ne!(w[0], w[1]);
+        }
+        let (step, ticks, _) = lin_ticks(-0.05, 0.95, 10);
+        assert_eq!(step, 0.1);
+        let labels: Vec<String> = ticks.iter().map(|&v| lin_label(v, step)).collect();
+        assert_eq!(labels[0], "0");
+        assert_eq!(labels[3], "0.3");
+        assert_eq!(lin_label(2.5e-6, 1e-7), "2.5e-6");
         assert_eq!(log_label(1e-6), "1e-6");
         assert_eq!(log_label(0.02), "0.02");
+        assert_eq!(value_label(0.5, 3), "0.5");
+        assert_eq!(value_label(3.125e-10, 3), "3.13e-10");
+        let (major, minor) = log_ticks(0.015, 0.26);
+        assert_eq!(major, vec![0.02, 0.05, 0.1, 0.2]);
+        assert_eq!(minor.len(), 8 + 2);
     }
 
     #[test]

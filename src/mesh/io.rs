@@ -193,9 +193,13 @@ impl<'a> Iterator for Lines<'a> {
             return None;
         }
         self.line += 1;
+        let empty: &'a [u8] = &[];
         let (mut line, rest) = match self.rest.iter().position(|&b| b == b'\n') {
-            Some(i) => (&self.rest[..i], &self.rest[i + 1..]),
-            None => (self.rest, &self.rest[self.rest.len()..]),
+            Some(i) => {
+                let (line, rest) = self.rest.split_at_checked(i).unwrap_or((self.rest, empty));
+                (line, rest.get(1..).unwrap_or(empty))
+            }
+            None => (self.rest, empty),
         };
         self.rest = rest;
         if let [head @ .., b'\r'] = line {
@@ -223,16 +227,27 @@ fn text_line<'a>(name: &str, line_no: usize, raw: &'a [u8]) -> Result<&'a str, M
     })
 }
 
+/// A line with at least one token: its number, first token and the other tokens.
+struct TokenLine<'a> {
+    line: usize,
+    first: &'a str,
+    rest: Vec<&'a str>,
+}
+
 /// The next line that has at least one token (after comment removal).
 fn next_content_line<'a>(
     name: &str,
     lines: &mut Lines<'a>,
-) -> Result<Option<(usize, Vec<&'a str>)>, MeshError> {
+) -> Result<Option<TokenLine<'a>>, MeshError> {
     for (no, raw) in lines.by_ref() {
         let text = text_line(name, no, raw)?;
-        let tokens: Vec<&str> = text.split_ascii_whitespace().collect();
-        if !tokens.is_empty() {
-            return Ok(Some((no, tokens)));
+        let mut tokens = text.split_ascii_whitespace();
+        if let Some(first) = tokens.next() {
+            return Ok(Some(TokenLine {
+                line: no,
+                first,
+                rest: tokens.collect(),
+            }));
         }
     }
     Ok(None)
@@ -294,19 +309,23 @@ fn capped(count: usize, remaining: usize, min_bytes: usize) -> usize {
 /// and `nOFF`, non-triangle faces, and any content after the announced faces.
 fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
     let mut lines = Lines::new(bytes, 1);
-    let Some((hline, htokens)) = next_content_line(name, &mut lines)? else {
+    let Some(TokenLine {
+        line: hline,
+        first: keyword,
+        rest: hrest,
+    }) = next_content_line(name, &mut lines)?
+    else {
         return Err(MeshError::Empty {
             path: name.to_string(),
             detail: "no content (only whitespace or comments)".into(),
         });
     };
-    let keyword = htokens[0];
     let core = keyword.strip_prefix("ST").unwrap_or(keyword);
     let core = core.strip_prefix('C').unwrap_or(core);
     let core = core.strip_prefix('N').unwrap_or(core);
     let (count_line, counts): (usize, Vec<&str>) = if core == "OFF" {
-        if htokens
-            .get(1)
+        if hrest
+            .first()
             .is_some_and(|t| t.eq_ignore_ascii_case("BINARY"))
         {
             return Err(parse_err(
@@ -315,11 +334,15 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                 "binary OFF is not supported; convert to ascii OFF",
             ));
         }
-        if htokens.len() > 1 {
-            (hline, htokens[1..].to_vec())
+        if !hrest.is_empty() {
+            (hline, hrest)
         } else {
             match next_content_line(name, &mut lines)? {
-                Some((l, t)) => (l, t),
+                Some(t) => {
+                    let mut all = vec![t.first];
+                    all.extend(t.rest);
+                    (t.line, all)
+                }
                 None => {
                     return Err(parse_err(
                         name,
@@ -345,19 +368,23 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
             ),
         ));
     };
-    if counts.len() < 2 || counts.len() > 3 {
-        return Err(parse_err(
-            name,
-            Some(count_line),
-            format!(
-                "expected 'nVertices nFaces nEdges' (3 counts), found {} values",
-                counts.len()
-            ),
-        ));
-    }
-    let nv = parse_count(name, count_line, counts[0], "vertex count")?;
-    let nf = parse_count(name, count_line, counts[1], "face count")?;
-    if let Some(ne) = counts.get(2) {
+    let (nv, nf, ne) = match counts.as_slice() {
+        [nv, nf] => (*nv, *nf, None),
+        [nv, nf, ne] => (*nv, *nf, Some(*ne)),
+        _ => {
+            return Err(parse_err(
+                name,
+                Some(count_line),
+                format!(
+                    "expected 'nVertices nFaces nEdges' (3 counts), found {} values",
+                    counts.len()
+                ),
+            ));
+        }
+    };
+    let nv = parse_count(name, count_line, nv, "vertex count")?;
+    let nf = parse_count(name, count_line, nf, "face count")?;
+    if let Some(ne) = ne {
         parse_count(name, count_line, ne, "edge count")?;
     }
     if nf == 0 {
@@ -370,7 +397,7 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
     // Shortest possible lines: "0 0 0\n" and "3 0 0 0\n".
     let mut vertices = Vec::with_capacity(capped(nv, lines.remaining(), 6));
     for i in 0..nv {
-        let Some((no, tokens)) = next_content_line(name, &mut lines)? else {
+        let Some(t) = next_content_line(name, &mut lines)? else {
             return Err(MeshError::Truncated {
                 path: name.to_string(),
                 element: "vertices".into(),
@@ -378,23 +405,27 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                 found: i as u64,
             });
         };
-        if tokens.len() < 3 {
+        let no = t.line;
+        let [y, z, ..] = t.rest.as_slice() else {
             return Err(parse_err(
                 name,
                 Some(no),
-                format!("vertex {i}: expected 3 coordinates, found {}", tokens.len()),
+                format!(
+                    "vertex {i}: expected 3 coordinates, found {}",
+                    1 + t.rest.len()
+                ),
             ));
-        }
+        };
         vertices.push([
-            parse_coord(name, no, tokens[0])?,
-            parse_coord(name, no, tokens[1])?,
-            parse_coord(name, no, tokens[2])?,
+            parse_coord(name, no, t.first)?,
+            parse_coord(name, no, y)?,
+            parse_coord(name, no, z)?,
         ]);
     }
 
     let mut triangles = Vec::with_capacity(capped(nf, lines.remaining(), 8));
     for f in 0..nf {
-        let Some((no, tokens)) = next_content_line(name, &mut lines)? else {
+        let Some(t) = next_content_line(name, &mut lines)? else {
             return Err(MeshError::Truncated {
                 path: name.to_string(),
                 element: "faces".into(),
@@ -402,7 +433,8 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                 found: f as u64,
             });
         };
-        let corners = parse_count(name, no, tokens[0], "face vertex count")?;
+        let no = t.line;
+        let corners = parse_count(name, no, t.first, "face vertex count")?;
         if corners > 3 {
             return Err(MeshError::NonTriangleFace {
                 path: name.to_string(),
@@ -418,19 +450,18 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                 format!("face {f} has {corners} vertices; a face needs 3"),
             ));
         }
-        if tokens.len() < 4 {
+        let [a, b, c, ..] = t.rest.as_slice() else {
             return Err(parse_err(
                 name,
                 Some(no),
                 format!(
                     "face {f}: expected 3 vertex indices, found {}",
-                    tokens.len() - 1
+                    t.rest.len()
                 ),
             ));
-        }
+        };
         let mut tri = [0usize; 3];
-        for (k, slot) in tri.iter_mut().enumerate() {
-            let token = tokens[k + 1];
+        for (slot, token) in tri.iter_mut().zip([a, b, c]) {
             let index = token.parse::<i64>().map_err(|_| {
                 parse_err(
                     name,
@@ -443,10 +474,10 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
         triangles.push(tri);
     }
 
-    if let Some((no, _)) = next_content_line(name, &mut lines)? {
+    if let Some(t) = next_content_line(name, &mut lines)? {
         return Err(parse_err(
             name,
-            Some(no),
+            Some(t.line),
             format!(
                 "unexpected content after the {nf} faces announced in the header \
                  (wrong face count?)"
@@ -459,14 +490,25 @@ fn read_off(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
     })
 }
 
+/// A token for a message: at most 40 characters, control characters escaped.
 fn truncate_token(token: &str) -> String {
     const MAX: usize = 40;
+    let mut out: String = token
+        .chars()
+        .take(MAX)
+        .flat_map(|c| {
+            let escaped: Vec<char> = if c.is_control() {
+                c.escape_default().collect()
+            } else {
+                vec![c]
+            };
+            escaped
+        })
+        .collect();
     if token.chars().count() > MAX {
-        let head: String = token.chars().take(MAX).collect();
-        format!("{head}...")
-    } else {
-        token.to_string()
+        out.push_str("...");
     }
+    out
 }
 
 // ---------------------------------------------------------------------------------------
@@ -487,29 +529,30 @@ fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
     // (OBJ allows a face to refer to a vertex defined further down).
     let mut faces: Vec<([i64; 3], usize)> = Vec::new();
     let mut lines = Lines::new(bytes, 1);
-    while let Some((no, tokens)) = next_content_line(name, &mut lines)? {
-        match tokens[0] {
+    while let Some(t) = next_content_line(name, &mut lines)? {
+        let no = t.line;
+        match t.first {
             "v" => {
-                if tokens.len() < 4 {
+                let [x, y, z, ..] = t.rest.as_slice() else {
                     return Err(parse_err(
                         name,
                         Some(no),
                         format!(
                             "vertex {}: expected 3 coordinates, found {}",
                             vertices.len(),
-                            tokens.len() - 1
+                            t.rest.len()
                         ),
                     ));
-                }
+                };
                 vertices.push([
-                    parse_coord(name, no, tokens[1])?,
-                    parse_coord(name, no, tokens[2])?,
-                    parse_coord(name, no, tokens[3])?,
+                    parse_coord(name, no, x)?,
+                    parse_coord(name, no, y)?,
+                    parse_coord(name, no, z)?,
                 ]);
             }
             "f" | "fo" => {
                 let face = faces.len();
-                let corners = tokens.len() - 1;
+                let corners = t.rest.len();
                 if corners > 3 {
                     return Err(MeshError::NonTriangleFace {
                         path: name.to_string(),
@@ -526,7 +569,7 @@ fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                     ));
                 }
                 let mut tri = [0i64; 3];
-                for (slot, token) in tri.iter_mut().zip(&tokens[1..]) {
+                for (slot, token) in tri.iter_mut().zip(&t.rest) {
                     let first = token.split('/').next().unwrap_or("");
                     let raw = first.parse::<i64>().map_err(|_| {
                         parse_err(
@@ -565,7 +608,7 @@ fn read_obj(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                     Some(no),
                     format!(
                         "free-form geometry ('{}') is not supported; export a triangle mesh",
-                        tokens[0]
+                        t.first
                     ),
                 ));
             }
@@ -724,10 +767,14 @@ fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
     let mut cursor = Cursor::new(bytes);
     let mut reader = Reader::new(&mut cursor);
     let header = parser.read_header(&mut reader).map_err(|e| {
+        let text = match e.line() {
+            Some(l) => format!(" (line: '{}')", line_text(bytes, l)),
+            None => String::new(),
+        };
         parse_err(
             name,
             e.line(),
-            format!("invalid PLY header: {}", ply_message(&e)),
+            format!("invalid PLY header: {}{text}", ply_message(&e)),
         )
     })?;
     let first_payload_line = reader.line();
@@ -814,7 +861,11 @@ fn read_ply(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
                         parse_err(
                             name,
                             Some(no),
-                            format!("'{ename}' element {i}: {}", ply_message(&e)),
+                            format!(
+                                "'{ename}' element {i} ('{}'): {}",
+                                truncate_token(text),
+                                ply_message(&e)
+                            ),
                         )
                     })?;
                     if is_v {
@@ -911,8 +962,8 @@ fn truncated_ply(name: &str, element: &str, expected: usize, found: usize) -> Me
     }
 }
 
-/// The PLY parser's message without its own "Line N:" prefix (we add the line ourselves)
-/// and on one line.
+/// The PLY parser's message on one line, without its own "Line N:" prefix and quoted input
+/// (we name the line ourselves), with the grammar's debug output shortened.
 fn ply_message(e: &ply_rs_bw::parser::ParseError) -> String {
     let s = e.to_string();
     let s = match (e.line(), s.strip_prefix("Line ")) {
@@ -922,13 +973,32 @@ fn ply_message(e: &ply_rs_bw::parser::ParseError) -> String {
             .unwrap_or_else(|| s.clone()),
         _ => s.clone(),
     };
-    let one_line = s
+    let parts: Vec<String> = s
         .lines()
         .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join("; ");
-    truncate_message(&one_line)
+        .filter(|l| !l.is_empty() && *l != "'" && !l.starts_with("String:"))
+        .map(|l| {
+            // "Error: ParseError { location: .., expected: ExpectedSet { expected: {a, b} } }"
+            match l.find("expected: ExpectedSet { expected: {") {
+                Some(i) => {
+                    let set = &l[i + "expected: ExpectedSet { expected: {".len()..];
+                    let set = set.split('}').next().unwrap_or("");
+                    let set = set.replace("\"\\\"", "'").replace("\\\"\"", "'");
+                    format!("expected one of {set}")
+                }
+                None => l.to_string(),
+            }
+        })
+        .collect();
+    truncate_message(&parts.join(" "))
+}
+
+/// The text of 1-based line `line` of `bytes`, for messages.
+fn line_text(bytes: &[u8], line: usize) -> String {
+    Lines::new(bytes, 1)
+        .find(|(no, _)| *no == line)
+        .map(|(_, raw)| truncate_token(&String::from_utf8_lossy(raw)))
+        .unwrap_or_default()
 }
 
 fn truncate_message(s: &str) -> String {

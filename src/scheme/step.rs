@@ -214,8 +214,13 @@ impl Stepper {
         let p = self.params;
         // Φ(x) = ∫ u·ν = −(b_λ · x)/τ, since b_λ = −τ(ν, φ) on the velocity rows only.
         let w: Vec<f64> = self.rhs[n..].iter().map(|b| -b / p.tau).collect();
-        let ncols = if p.volume_constraint { 2 } else { 1 };
-        self.lu.solve_in_place(&mut self.rhs[..ncols * n], ncols)?;
+        // Two single-column solves rather than one with two columns: the λ = 0 solution is
+        // then bit-identical whether or not the constraint is on (blocked solves round
+        // differently), which makes runs with a guarded λ exactly the unconstrained ones.
+        self.lu.solve_in_place(&mut self.rhs[..n], 1)?;
+        if p.volume_constraint {
+            self.lu.solve_in_place(&mut self.rhs[n..2 * n], 1)?;
+        }
         let t3 = Instant::now();
         let dotw = |x: &[f64]| -> f64 { w.iter().zip(x).map(|(a, b)| a * b).sum() };
         let phi0 = dotw(&self.rhs[..n]);

@@ -133,6 +133,18 @@ struct RunArgs {
     /// No VTU frames.
     #[arg(long)]
     no_vtu: bool,
+    /// Stability guard: stop if ΔA exceeds this (default 0.2).
+    #[arg(long)]
+    max_d_area: Option<f64>,
+    /// Stability guard: stop if ΔV exceeds this (default 0.5).
+    #[arg(long)]
+    max_d_volume: Option<f64>,
+    /// Stability guard: stop if q_S exceeds this (default 100).
+    #[arg(long)]
+    max_q_s: Option<f64>,
+    /// Stability guard: stop if E_total grows by more than this fraction in a step (default 0.05).
+    #[arg(long)]
+    max_energy_growth: Option<f64>,
 }
 
 impl RunArgs {
@@ -156,7 +168,10 @@ impl RunArgs {
             checkpoint_every: self.checkpoint_every,
             quiet: self.quiet.then_some(true),
             vtu: self.no_vtu.then_some(false),
-            ..Default::default()
+            max_d_area: self.max_d_area,
+            max_d_volume: self.max_d_volume,
+            max_q_s: self.max_q_s,
+            max_energy_growth: self.max_energy_growth,
         };
         Ok(file.merged(cli))
     }

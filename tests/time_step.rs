@@ -27,17 +27,31 @@ fn sphere_at_rest_stays_at_rest() {
     let mut max_dx = Vec::new();
     for level in [2, 3] {
         let dir = tmp.path().join(format!("l{level}"));
-        let s = run(&dir, opts("custom", &format!("sphere:{level}"), 1e-3, 20, false));
+        let s = run(
+            &dir,
+            opts("custom", &format!("sphere:{level}"), 1e-3, 20, false),
+        );
         assert_eq!(s.status, "completed");
         let csv = Csv::read(&dir.join("diagnostics.csv"));
         let mu = csv.col("max_u");
-        println!("level {level}: max|u| step 1 {:e}, step 20 {:e}, max|X−X0| {:e}", mu[1], mu[20], s.max_displacement);
+        println!(
+            "level {level}: max|u| step 1 {:e}, step 20 {:e}, max|X−X0| {:e}",
+            mu[1], mu[20], s.max_displacement
+        );
         assert!(mu[20] < mu[1], "max|u| must decay after the first step");
         max_u20.push(mu[20]);
         max_dx.push(s.max_displacement);
     }
-    assert!(max_u20[0] / max_u20[1] >= 4.0, "max|u|(20) ratio {}", max_u20[0] / max_u20[1]);
-    assert!(max_dx[0] / max_dx[1] >= 4.0, "max|X−X0| ratio {}", max_dx[0] / max_dx[1]);
+    assert!(
+        max_u20[0] / max_u20[1] >= 4.0,
+        "max|u|(20) ratio {}",
+        max_u20[0] / max_u20[1]
+    );
+    assert!(
+        max_dx[0] / max_dx[1] >= 4.0,
+        "max|X−X0| ratio {}",
+        max_dx[0] / max_dx[1]
+    );
 }
 
 /// With the constraint on, the λ guard holds λ = 0 on the sphere (Φ_δ ≈ 0, SPEC §9), and
@@ -45,15 +59,27 @@ fn sphere_at_rest_stays_at_rest() {
 #[test]
 fn lambda_guard_on_sphere() {
     let tmp = tempfile::tempdir().unwrap();
-    let on = run(&tmp.path().join("on"), opts("custom", "sphere:2", 1e-3, 20, true));
-    let off = run(&tmp.path().join("off"), opts("custom", "sphere:2", 1e-3, 20, false));
-    assert_eq!(on.lambda_guarded_steps, 20, "the guard must hold λ = 0 in every step");
+    let on = run(
+        &tmp.path().join("on"),
+        opts("custom", "sphere:2", 1e-3, 20, true),
+    );
+    let off = run(
+        &tmp.path().join("off"),
+        opts("custom", "sphere:2", 1e-3, 20, false),
+    );
+    assert_eq!(
+        on.lambda_guarded_steps, 20,
+        "the guard must hold λ = 0 in every step"
+    );
     let a = Csv::read(&tmp.path().join("on/diagnostics.csv"));
     let b = Csv::read(&tmp.path().join("off/diagnostics.csv"));
     assert!(a.col("lambda").iter().all(|&l| l == 0.0));
     for name in ["area", "volume", "e_total", "max_u", "div_error"] {
         for (x, y) in a.col(name).iter().zip(b.col(name)) {
-            assert!((x - y).abs() <= 1e-12 * y.abs().max(1e-300), "{name}: {x} vs {y}");
+            assert!(
+                (x - y).abs() <= 1e-12 * y.abs().max(1e-300),
+                "{name}: {x} vs {y}"
+            );
         }
     }
 }
@@ -65,12 +91,19 @@ fn lambda_guard_on_sphere() {
 fn energy_law_perturbed_sphere() {
     let tmp = tempfile::tempdir().unwrap();
     let tau = 0.01;
-    let s = run(tmp.path(), opts("perturbed-sphere", "perturbed-sphere:2", tau, 30, true));
+    let s = run(
+        tmp.path(),
+        opts("perturbed-sphere", "perturbed-sphere:2", tau, 30, true),
+    );
     assert_eq!(s.status, "completed");
     let e = Csv::read(&tmp.path().join("diagnostics.csv")).col("e_total");
     let bound = tau * tau * e[0];
     for w in e.windows(2) {
-        assert!(w[1] - w[0] <= bound, "E_total grew by {} > {bound}", w[1] - w[0]);
+        assert!(
+            w[1] - w[0] <= bound,
+            "E_total grew by {} > {bound}",
+            w[1] - w[0]
+        );
     }
     assert!(e[e.len() - 1] < 0.95 * e[0], "bending must relax the shape");
 }
@@ -80,12 +113,26 @@ fn energy_law_perturbed_sphere() {
 #[test]
 fn volume_constraint_holds_volume() {
     let tmp = tempfile::tempdir().unwrap();
-    let on = run(&tmp.path().join("on"), opts("perturbed-sphere", "perturbed-sphere:2", 1e-3, 100, true));
-    let off = run(&tmp.path().join("off"), opts("perturbed-sphere", "perturbed-sphere:2", 1e-3, 100, false));
-    println!("ΔV on {:e}, off {:e}, phi_max {:e}", on.e_volume, off.e_volume, on.phi_max);
+    let on = run(
+        &tmp.path().join("on"),
+        opts("perturbed-sphere", "perturbed-sphere:2", 1e-3, 100, true),
+    );
+    let off = run(
+        &tmp.path().join("off"),
+        opts("perturbed-sphere", "perturbed-sphere:2", 1e-3, 100, false),
+    );
+    println!(
+        "ΔV on {:e}, off {:e}, phi_max {:e}",
+        on.e_volume, off.e_volume, on.phi_max
+    );
     assert!(on.phi_max <= 1e-10, "|Φ(λ)|/∫|u| = {}", on.phi_max);
     assert_eq!(on.lambda_guarded_steps, 0);
     let dv_on = Csv::read(&tmp.path().join("on/diagnostics.csv")).col("d_volume");
     let dv_off = Csv::read(&tmp.path().join("off/diagnostics.csv")).col("d_volume");
-    assert!(dv_off[100] >= 100.0 * dv_on[100], "ΔV on {} off {}", dv_on[100], dv_off[100]);
+    assert!(
+        dv_off[100] >= 100.0 * dv_on[100],
+        "ΔV on {} off {}",
+        dv_on[100],
+        dv_off[100]
+    );
 }

@@ -207,7 +207,7 @@ fn lin_label(v: f64, step: f64) -> String {
     }
     let mag = v.abs().log10().floor();
     let res = step.log10().floor();
-    if mag >= 5.0 || mag < -3.0 {
+    if !(-3.0..5.0).contains(&mag) {
         let sig = ((mag - res) as i64 + 1).clamp(1, 15) as usize;
         tidy_sci(format!("{:.*e}", sig - 1, v))
     } else {

@@ -16,8 +16,8 @@
 //!   data. This is what `vtkXMLWriter` writes for uncompressed data, and what both
 //!   `vtkXMLDataParser` and meshio read.
 //! * `header_type="UInt64"` requires file `version="1.0"` or later.
-//! * Cell types: `VTK_TRIANGLE` (5) for order 1, `VTK_LAGRANGE_TRIANGLE` (69) for order
-//!   >= 2. VTK takes the order of a Lagrange triangle from its point count,
+//! * Cell types: `VTK_TRIANGLE` (5) for order 1, `VTK_LAGRANGE_TRIANGLE` (69) for
+//!   orders 2 and up. VTK takes the order of a Lagrange triangle from its point count,
 //!   `n = (k+1)(k+2)/2` (`vtkHigherOrderTriangle::ComputeOrder`). A 7-point triangle is
 //!   a special case (P2 plus a bubble) and is not produced here.
 //! * Node order within a Lagrange triangle (`vtkHigherOrderTriangle::SetParametricCoords`
@@ -267,7 +267,7 @@ pub fn write_vtu(
         return Err(IoError::invalid(path, "Lagrange order must be >= 1"));
     }
     let npc = nodes_per_triangle(surf.order);
-    if surf.cells.len() % npc != 0 {
+    if !surf.cells.len().is_multiple_of(npc) {
         return Err(IoError::invalid(
             path,
             format!(

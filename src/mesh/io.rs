@@ -1020,7 +1020,8 @@ fn truncate_message(s: &str) -> String {
 /// Binary or ascii is decided here, not by `stl_io` (which calls every file starting with
 /// `solid ` ascii, although many binary writers put `solid` into the 80-byte header):
 /// a file is binary when its size is exactly `84 + 50 n` for the triangle count `n` in
-/// bytes 80..84, or when it contains bytes that cannot occur in ascii STL. Vertices with
+/// bytes 80..84 (unless it is text starting with `solid`), or when it contains control bytes
+/// that cannot occur in ascii STL. Vertices with
 /// bit-identical coordinates (after mapping `-0.0` to `0.0`) are merged, since STL has no
 /// shared vertices.
 fn read_stl(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
@@ -1030,9 +1031,11 @@ fn read_stl(bytes: &[u8], name: &str) -> Result<TriMesh, MeshError> {
             detail: "no content".into(),
         });
     }
+    // Text: no control bytes other than whitespace (bytes >= 0x80 allowed for UTF-8 names).
+    // Binary STL practically always has some (the attribute bytes are usually 0).
     let is_text = bytes
         .iter()
-        .all(|&b| matches!(b, b'\t' | b'\n' | 0x0B | 0x0C | b'\r' | 0x20..=0x7E));
+        .all(|&b| !matches!(b, 0x00..=0x08 | 0x0E..=0x1F | 0x7F));
     let announced: Option<u64> = bytes
         .get(80..84)
         .and_then(|b| <[u8; 4]>::try_from(b).ok())

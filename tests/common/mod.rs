@@ -23,11 +23,19 @@ impl Csv {
             .iter()
             .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
             .collect();
-        Csv { header, rows, lines }
+        Csv {
+            header,
+            rows,
+            lines,
+        }
     }
 
     pub fn col(&self, name: &str) -> Vec<f64> {
-        let i = self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("column {name}"));
+        let i = self
+            .header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("column {name}"));
         self.rows.iter().map(|r| r[i]).collect()
     }
 }

@@ -295,7 +295,7 @@ def bad():
     # --- STL -----------------------------------------------------------------------------
     data = stl_binary(OCT_V, OCT_F)
     w("truncated_binary.stl", data[:-30])
-    w("short_header.stl", stl_binary(OCT_V, OCT_F, header=bytes(range(128, 208)))[:50])
+    w("short_header.stl", stl_binary(OCT_V, OCT_F, header=bytes(80))[:50])
     w("trailing_bytes.stl", data + b"\x01\x02\x03")
     w("huge_count_binary.stl", stl_binary(OCT_V, OCT_F[:1], count=0xFFFFFFFF))
     w("garbage_ascii.stl", b"solid junk\n  facet normal 0 0 1\n    outer loop\n      vertex 0 0\n"

@@ -1,0 +1,57 @@
+//! Foundation acceptance: geometry of the curved P_k sphere converges at the rates of
+//! SPEC §8 (area, volume ≥ k+1; ν ≥ k; B + P ≥ k−1; discrete H ≥ k−1), each with the
+//! issue's 0.3 allowance, measured on the asymptotic EOC (levels 3→4).
+
+use fds_gpu::verify::geometry::{eoc, perturbed_level, perturbed_sphere_exact, sphere_level};
+
+#[test]
+fn unit_sphere_rates() {
+    for k in 1..=3 {
+        let lv: Vec<_> = (1..=4).map(|l| sphere_level(l, k).unwrap()).collect();
+        let h: Vec<f64> = lv.iter().map(|l| l.h).collect();
+        let last = |f: fn(&fds_gpu::verify::geometry::GeometryLevel) -> f64| {
+            let e: Vec<f64> = lv.iter().map(f).collect();
+            *eoc(&h, &e).last().unwrap()
+        };
+        let kf = k as f64;
+        let (a, v, n) = (
+            last(|l| l.area_error),
+            last(|l| l.volume_error),
+            last(|l| l.normal_error),
+        );
+        println!("k={k}: area {a:.2} volume {v:.2} normal {n:.2}");
+        assert!(a >= kf + 1.0 - 0.3 && v >= kf + 1.0 - 0.3 && n >= kf - 0.3);
+        if k >= 2 {
+            let (b, hh) = (last(|l| l.shape_error), last(|l| l.curvature_error));
+            println!("k={k}: B+P {b:.2} H+2 {hh:.2}");
+            assert!(b >= kf - 1.0 - 0.3 && hh >= kf - 1.0 - 0.3);
+        }
+    }
+}
+
+/// The exact values come from an independent quadrature of the parametrization; its own
+/// convergence is checked by doubling the resolution.
+#[test]
+fn perturbed_sphere_area_volume_converge() {
+    let exact = perturbed_sphere_exact(200, 400);
+    let fine = perturbed_sphere_exact(400, 800);
+    assert!((exact.0 - fine.0).abs() < 1e-12 && (exact.1 - fine.1).abs() < 1e-12);
+    // The paper quotes |Ω| = 4.70 and |S| = 15.64, measured on its mesh (h = 0.188), to
+    // 3–4 digits; the exact values must agree to that precision (0.2 %).
+    assert!(
+        (fine.0 / 15.64 - 1.0).abs() < 2e-3 && (fine.1 / 4.70 - 1.0).abs() < 2e-3,
+        "{fine:?}"
+    );
+    for k in 2..=3 {
+        let lv: Vec<_> = (1..=4)
+            .map(|l| perturbed_level(l, k, fine).unwrap())
+            .collect();
+        let h: Vec<f64> = lv.iter().map(|l| l.h).collect();
+        let ea: Vec<f64> = lv.iter().map(|l| l.area_error).collect();
+        let ev: Vec<f64> = lv.iter().map(|l| l.volume_error).collect();
+        let (oa, ov) = (eoc(&h, &ea), eoc(&h, &ev));
+        println!("k={k}: area errors {ea:?} eoc {oa:?}; volume errors {ev:?} eoc {ov:?}");
+        let kf = k as f64;
+        assert!(*oa.last().unwrap() >= kf + 1.0 - 0.3 && *ov.last().unwrap() >= kf + 1.0 - 0.3);
+    }
+}

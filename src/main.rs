@@ -81,6 +81,12 @@ enum VerifyKind {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum LiftArg {
+    Flat,
+    Smooth,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum OnOff {
     On,
     Off,
@@ -133,6 +139,9 @@ struct RunArgs {
     /// No VTU frames.
     #[arg(long)]
     no_vtu: bool,
+    /// Higher-order nodes of file meshes: on the flat triangles or on smooth PN triangles.
+    #[arg(long)]
+    lift: Option<LiftArg>,
     /// Stability guard: stop if ΔA exceeds this (default 0.2).
     #[arg(long)]
     max_d_area: Option<f64>,
@@ -168,6 +177,10 @@ impl RunArgs {
             checkpoint_every: self.checkpoint_every,
             quiet: self.quiet.then_some(true),
             vtu: self.no_vtu.then_some(false),
+            lift: self.lift.map(|l| match l {
+                LiftArg::Flat => fds_gpu::mesh::Lifting::Flat,
+                LiftArg::Smooth => fds_gpu::mesh::Lifting::Smooth,
+            }),
             max_d_area: self.max_d_area,
             max_d_volume: self.max_d_volume,
             max_q_s: self.max_q_s,

@@ -254,7 +254,87 @@ fn check_order(order: usize) -> tempfile::TempDir {
     assert_eq!(names.len(), 1, "{names:?}");
 
     meshio_read_back(&path, &points, &cells, npc);
+    vtk_read_back(&path, order);
     dir
+}
+
+/// If VTK's Python module is installed (optional, `pip install vtk`): reads the file
+/// with VTK itself and checks the cell types, that VTK's own parametric node layout of
+/// the cell equals [`lagrange_triangle_nodes`], and that VTK's interpolation of each
+/// curved cell stays near the unit sphere (a wrong node order folds the surface).
+fn vtk_read_back(path: &Path, order: usize) {
+    let have_vtk = Command::new("python3")
+        .args(["-c", "import vtk"])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    if !have_vtk {
+        println!("note: python3 module 'vtk' not installed; skipping the VTK read-back");
+        return;
+    }
+    let script = r#"
+import sys
+import vtk
+r = vtk.vtkXMLUnstructuredGridReader()
+r.SetFileName(sys.argv[1])
+r.Update()
+g = r.GetOutput()
+print("cells", g.GetNumberOfCells(), "points", g.GetNumberOfPoints())
+worst = 0.0
+for c in range(g.GetNumberOfCells()):
+    cell = g.GetCell(c)
+    n = cell.GetNumberOfPoints()
+    if c == 0:
+        print("type", cell.GetCellType())
+        pc = cell.GetParametricCoords()
+        print("pcoords", " ".join(repr(pc[3 * i + j]) for i in range(n) for j in range(2)))
+    w = [0.0] * n
+    for (u, v) in [(1/3, 1/3), (0.25, 0.5), (0.6, 0.2), (0.1, 0.1)]:
+        x = [0.0, 0.0, 0.0]
+        cell.EvaluateLocation(vtk.reference(0), [u, v, 0.0], x, w)
+        worst = max(worst, abs(sum(t * t for t in x) ** 0.5 - 1.0))
+print("max_radius_error", worst)
+"#;
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .output()
+        .expect("run python3");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "VTK failed to read {}:\n{stdout}\n{}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    println!("VTK read back {}:\n{stdout}", path.display());
+    let field = |key: &str| -> Vec<f64> {
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .unwrap_or_else(|| panic!("no '{key}' in VTK output:\n{stdout}"))
+            .split_whitespace()
+            .filter_map(|v| v.parse().ok())
+            .collect()
+    };
+    let want_type = if order == 1 { 5.0 } else { 69.0 };
+    assert_eq!(field("type "), vec![want_type]);
+    let pc = field("pcoords ");
+    let ours: Vec<f64> = lagrange_triangle_nodes(order)
+        .into_iter()
+        .flatten()
+        .collect();
+    assert_eq!(pc.len(), ours.len());
+    for (a, b) in pc.iter().zip(&ours) {
+        assert!(
+            (a - b).abs() < 1e-12,
+            "VTK node layout {pc:?} != ours {ours:?}"
+        );
+    }
+    // Interpolation error of the octahedron's P_k patches of the unit sphere.
+    let tol = [0.0, 0.45, 0.06, 0.03][order];
+    let err = field("max_radius_error ")[0];
+    assert!(err < tol, "VTK's interpolant is {err} off the sphere");
 }
 
 /// Whether `python3 -c "import meshio"` works. Without it: fail under CI=true, warn
@@ -271,7 +351,12 @@ fn meshio_available() -> bool {
         if std::env::var("CI").as_deref() == Ok("true") {
             panic!("{msg} (required when CI=true)");
         }
-        eprintln!("WARNING: {msg}; skipping the meshio read-back");
+        // Written to the stderr handle directly: libtest captures eprintln! of passing
+        // tests, and this warning must be seen.
+        let _ = writeln!(
+            std::io::stderr(),
+            "WARNING: {msg}; skipping the meshio read-back"
+        );
     }
     ok
 }

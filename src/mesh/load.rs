@@ -2,6 +2,7 @@
 //! `perturbed-sphere:L`, `bunny:RES`).
 
 use super::builtin::{bunny_off, icosphere, ExactSurface, BUNNY_RESOLUTIONS};
+use super::surface::Lifting;
 use super::validate::{validate, MeshReport};
 use super::{MeshError, Surface, TriMesh};
 use std::path::Path;
@@ -69,8 +70,18 @@ pub fn load_flat(spec: &str) -> Result<(TriMesh, MeshReport, Option<ExactSurface
     Ok((mesh, report, exact))
 }
 
-/// Loads `spec` and builds its curved P_k surface.
+/// Loads `spec` and builds its curved P_k surface (higher-order nodes on the flat triangles
+/// unless the surface is a built-in with a known exact shape).
 pub fn load_surface(spec: &str, k: usize) -> Result<(Surface, MeshReport), LoadError> {
+    load_surface_lifted(spec, k, Lifting::Flat)
+}
+
+/// As [`load_surface`] with a choice of node lifting for meshes without an exact surface.
+pub fn load_surface_lifted(
+    spec: &str,
+    k: usize,
+    lifting: Lifting,
+) -> Result<(Surface, MeshReport), LoadError> {
     let (mesh, report, exact) = load_flat(spec)?;
-    Ok((Surface::new(spec, mesh, k, exact), report))
+    Ok((Surface::with_lifting(spec, mesh, k, exact, lifting), report))
 }

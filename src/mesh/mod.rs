@@ -20,7 +20,7 @@ pub mod builtin;
 pub mod lagrange;
 pub mod surface;
 
-pub use surface::Surface;
+pub use surface::{Lifting, Surface};
 pub mod load;
 
 pub use load::{load_surface, LoadError};

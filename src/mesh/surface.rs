@@ -6,6 +6,86 @@ use super::lagrange::{number_nodes, Numbering};
 use super::TriMesh;
 use crate::fe::geometry::{norm, Vec3};
 
+/// Where the higher-order nodes of a mesh without a known exact surface are placed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Lifting {
+    /// On the flat triangles (SPEC §2 default): all curvature sits in the kinks.
+    #[default]
+    Flat,
+    /// On the curved PN triangle of Vlachos et al. (2001, "Curved PN triangles"), a cubic
+    /// Bézier patch fixed by the vertices and their area-weighted normals. Edge curves depend
+    /// only on the edge's two vertices and normals, so the lifted surface stays watertight.
+    Smooth,
+}
+
+/// Area-weighted vertex normals.
+pub fn vertex_normals(mesh: &TriMesh) -> Vec<Vec3> {
+    let mut n = vec![[0.0; 3]; mesh.vertices.len()];
+    for t in &mesh.triangles {
+        let p = [
+            mesh.vertices[t[0]],
+            mesh.vertices[t[1]],
+            mesh.vertices[t[2]],
+        ];
+        let a = [p[1][0] - p[0][0], p[1][1] - p[0][1], p[1][2] - p[0][2]];
+        let b = [p[2][0] - p[0][0], p[2][1] - p[0][1], p[2][2] - p[0][2]];
+        let c = crate::fe::geometry::cross(a, b);
+        for &v in t {
+            for i in 0..3 {
+                n[v][i] += c[i];
+            }
+        }
+    }
+    for v in n.iter_mut() {
+        let m = norm(*v).max(f64::MIN_POSITIVE);
+        for c in v.iter_mut() {
+            *c /= m;
+        }
+    }
+    n
+}
+
+/// A point of the PN triangle (Vlachos et al. 2001) at barycentric coordinates `w`.
+pub fn pn_triangle_point(p: [Vec3; 3], n: [Vec3; 3], w: [f64; 3]) -> Vec3 {
+    let d = |i: usize, j: usize| {
+        (p[j][0] - p[i][0]) * n[i][0]
+            + (p[j][1] - p[i][1]) * n[i][1]
+            + (p[j][2] - p[i][2]) * n[i][2]
+    };
+    // Edge control point near vertex i on edge (i, j): (2 P_i + P_j − w_ij N_i) / 3.
+    let ctrl = |i: usize, j: usize| {
+        let wij = d(i, j);
+        let mut c = [0.0; 3];
+        for (k, ck) in c.iter_mut().enumerate() {
+            *ck = (2.0 * p[i][k] + p[j][k] - wij * n[i][k]) / 3.0;
+        }
+        c
+    };
+    let (b210, b120, b021, b012, b102, b201) = (
+        ctrl(0, 1),
+        ctrl(1, 0),
+        ctrl(1, 2),
+        ctrl(2, 1),
+        ctrl(2, 0),
+        ctrl(0, 2),
+    );
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        let e = (b210[k] + b120[k] + b021[k] + b012[k] + b102[k] + b201[k]) / 6.0;
+        let v = (p[0][k] + p[1][k] + p[2][k]) / 3.0;
+        let b111 = e + (e - v) / 2.0;
+        let (a, b, c) = (w[0], w[1], w[2]);
+        out[k] = p[0][k] * a * a * a
+            + p[1][k] * b * b * b
+            + p[2][k] * c * c * c
+            + 3.0 * (b210[k] * a * a * b + b120[k] * a * b * b + b201[k] * a * a * c)
+            + 3.0 * (b021[k] * b * b * c + b102[k] * a * c * c + b012[k] * b * c * c)
+            + 6.0 * b111 * a * b * c;
+    }
+    out
+}
+
 /// A curved P_k surface mesh.
 #[derive(Clone, Debug)]
 pub struct Surface {
@@ -27,6 +107,22 @@ impl Surface {
     /// Builds the P_k surface on `flat`: higher-order nodes are placed on `exact` when given,
     /// else on the flat triangles (SPEC §2).
     pub fn new(name: &str, flat: TriMesh, k: usize, exact: Option<ExactSurface>) -> Self {
+        Self::with_lifting(name, flat, k, exact, Lifting::Flat)
+    }
+
+    /// As [`Surface::new`], with a choice of where the higher-order nodes of a mesh without a
+    /// known exact surface go.
+    pub fn with_lifting(
+        name: &str,
+        flat: TriMesh,
+        k: usize,
+        exact: Option<ExactSurface>,
+        lifting: Lifting,
+    ) -> Self {
+        let normals = match (exact, lifting) {
+            (None, Lifting::Smooth) => Some(vertex_normals(&flat)),
+            _ => None,
+        };
         let nv = flat.vertices.len();
         let velocity = number_nodes(&flat.triangles, nv, k);
         let pressure = number_nodes(&flat.triangles, nv, k.saturating_sub(1).max(1));
@@ -35,6 +131,17 @@ impl Surface {
             .iter()
             .map(|&(t, b)| {
                 let tri = flat.triangles[t];
+                if let Some(nrm) = &normals {
+                    return pn_triangle_point(
+                        [
+                            flat.vertices[tri[0]],
+                            flat.vertices[tri[1]],
+                            flat.vertices[tri[2]],
+                        ],
+                        [nrm[tri[0]], nrm[tri[1]], nrm[tri[2]]],
+                        b,
+                    );
+                }
                 let mut p = [0.0; 3];
                 for (c, pc) in p.iter_mut().enumerate() {
                     *pc = b[0] * flat.vertices[tri[0]][c]

@@ -2,6 +2,7 @@
 //! override the file; unknown keys are an error; the resolved configuration is written into
 //! the run directory.
 
+use crate::mesh::Lifting;
 use crate::scene::{Scene, SCENE_NAMES};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -46,6 +47,8 @@ pub struct RunOptions {
     pub max_energy_growth: Option<f64>,
     /// Write VTU frames (default on).
     pub vtu: Option<bool>,
+    /// Placement of the higher-order nodes of file meshes: flat or smooth (PN triangles).
+    pub lift: Option<Lifting>,
 }
 
 /// Errors of the configuration.
@@ -114,6 +117,9 @@ pub struct RunConfig {
     pub max_energy_growth: f64,
     /// Write VTU frames.
     pub vtu: bool,
+    /// Node lifting of file meshes.
+    #[serde(default)]
+    pub lift: Lifting,
 }
 
 impl RunOptions {
@@ -152,7 +158,8 @@ impl RunOptions {
             max_d_volume,
             max_q_s,
             max_energy_growth,
-            vtu
+            vtu,
+            lift
         )
     }
 
@@ -246,6 +253,7 @@ impl RunOptions {
                 self.max_energy_growth.unwrap_or(0.05),
             )?,
             vtu: self.vtu.unwrap_or(true),
+            lift: self.lift.unwrap_or(d.lift),
         })
     }
 }

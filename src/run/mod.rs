@@ -6,7 +6,8 @@ pub mod config;
 pub mod output;
 
 use crate::fe::geometry::{norm, ReferenceElement, Vec3};
-use crate::mesh::{load_surface, LoadError, Surface};
+use crate::mesh::load::load_surface_lifted;
+use crate::mesh::{LoadError, Surface};
 use crate::scheme::curvature::{discrete_mean_curvature, CurvatureError};
 use crate::scheme::step::{divergence_error, StepError};
 use crate::scheme::{diagnostics, Diagnostics, State, StepParams, StepReport, Stepper};
@@ -211,7 +212,7 @@ pub struct Run {
 impl Run {
     /// Sets up a new run in `config.out` (created; must be empty of a previous run).
     pub fn new(config: RunConfig, interrupt: Arc<AtomicBool>) -> Result<Self, RunError> {
-        let (surface, _report) = load_surface(&config.mesh, config.order)?;
+        let (surface, _report) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
         output::prepare_dir(&config.out)?;
         let params = StepParams {
             tau: config.tau,
@@ -292,7 +293,7 @@ impl Run {
             config.t_end = t;
             config.steps = (t / config.tau).round() as usize;
         }
-        let (mut surface, _) = load_surface(&config.mesh, config.order)?;
+        let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
         surface.nodes = ck.nodes.clone();
         let params = StepParams {
             tau: config.tau,

@@ -37,6 +37,8 @@ pub struct SceneDefaults {
     pub be: f64,
     /// Volume constraint.
     pub volume_constraint: bool,
+    /// Node lifting for file meshes.
+    pub lift: crate::mesh::Lifting,
 }
 
 impl Scene {
@@ -72,6 +74,7 @@ impl Scene {
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: false,
+                lift: crate::mesh::Lifting::Flat,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
@@ -81,6 +84,7 @@ impl Scene {
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
+                lift: crate::mesh::Lifting::Flat,
             },
             Scene::Bunny => SceneDefaults {
                 mesh: "bunny:1500",
@@ -90,6 +94,7 @@ impl Scene {
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
+                lift: crate::mesh::Lifting::Flat,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
@@ -99,6 +104,7 @@ impl Scene {
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
+                lift: crate::mesh::Lifting::Flat,
             },
         }
     }

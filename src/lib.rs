@@ -8,6 +8,10 @@
 //!
 //! The method computed is `SPEC.md` (the paper with its sign error in (K) fixed).
 
+// Index loops mirror the index notation of the paper's formulas (g_ab, B_ij, φ_a); the
+// element kernels take the element's arrays one by one, as the WGSL kernels do.
+#![allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+
 pub mod assembly;
 pub mod fe;
 pub mod gpu;

@@ -30,7 +30,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a simulation.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Continue a run from its checkpoint.
     Resume {
         /// Run directory.

@@ -274,6 +274,22 @@ fn line_plot_edge_cases() {
     )
     .expect("line_plot");
     assert_png(&path);
+    // Huge values (a blown-up run) still render.
+    let path = dir.path().join("huge.png");
+    line_plot(
+        &path,
+        "blow-up",
+        "t",
+        "e",
+        &[Series {
+            label: "e",
+            x: &[0.0, 1.0, 2.0],
+            y: &[-1e308, 1.0, 1.7e308],
+        }],
+        false,
+    )
+    .expect("line_plot");
+    assert!(std::fs::read(&path).expect("png")[..8] == PNG_MAGIC);
     // Mismatched lengths are an error.
     let r = line_plot(
         &dir.path().join("bad.png"),

@@ -71,6 +71,7 @@ fn lambda_guard_on_sphere() {
         on.lambda_guarded_steps, 20,
         "the guard must hold λ = 0 in every step"
     );
+    assert_eq!(off.lambda_guarded_steps, 0);
     let a = Csv::read(&tmp.path().join("on/diagnostics.csv"));
     let b = Csv::read(&tmp.path().join("off/diagnostics.csv"));
     assert!(a.col("lambda").iter().all(|&l| l == 0.0));

@@ -259,9 +259,9 @@ fn check_order(order: usize) -> tempfile::TempDir {
 }
 
 /// If VTK's Python module is installed (optional, `pip install vtk`): reads the file
-/// with VTK itself and checks the cell types, that VTK's own parametric node layout of
-/// the cell equals [`lagrange_triangle_nodes`], and that VTK's interpolation of each
-/// curved cell stays near the unit sphere (a wrong node order folds the surface).
+/// with VTK itself and checks the cell type, that VTK's own parametric node layout of
+/// the cell equals [`lagrange_triangle_nodes`], and that VTK's interpolation of every
+/// curved cell equals the P_k Lagrange interpolant on our layout at interior points.
 fn vtk_read_back(path: &Path, order: usize) {
     let have_vtk = Command::new("python3")
         .args(["-c", "import vtk"])
@@ -274,30 +274,46 @@ fn vtk_read_back(path: &Path, order: usize) {
     }
     let script = r#"
 import sys
+import numpy as np
 import vtk
-r = vtk.vtkXMLUnstructuredGridReader()
-r.SetFileName(sys.argv[1])
-r.Update()
-g = r.GetOutput()
+k = int(sys.argv[2])
+ours = np.array([float(v) for v in sys.argv[3].split()]).reshape(-1, 2)
+mono = [(a, b) for a in range(k + 1) for b in range(k + 1 - a)]
+V = np.array([[r ** a * s ** b for (a, b) in mono] for (r, s) in ours])
+def basis(r, s):
+    return np.linalg.solve(V.T, np.array([r ** a * s ** b for (a, b) in mono]))
+rd = vtk.vtkXMLUnstructuredGridReader()
+rd.SetFileName(sys.argv[1])
+rd.Update()
+g = rd.GetOutput()
 print("cells", g.GetNumberOfCells(), "points", g.GetNumberOfPoints())
 worst = 0.0
 for c in range(g.GetNumberOfCells()):
     cell = g.GetCell(c)
     n = cell.GetNumberOfPoints()
+    pts = np.array([cell.GetPoints().GetPoint(i) for i in range(n)])
     if c == 0:
         print("type", cell.GetCellType())
         pc = cell.GetParametricCoords()
         print("pcoords", " ".join(repr(pc[3 * i + j]) for i in range(n) for j in range(2)))
     w = [0.0] * n
-    for (u, v) in [(1/3, 1/3), (0.25, 0.5), (0.6, 0.2), (0.1, 0.1)]:
+    for (u, v) in [(1 / 3, 1 / 3), (0.25, 0.5), (0.6, 0.2), (0.1, 0.1)]:
         x = [0.0, 0.0, 0.0]
         cell.EvaluateLocation(vtk.reference(0), [u, v, 0.0], x, w)
-        worst = max(worst, abs(sum(t * t for t in x) ** 0.5 - 1.0))
-print("max_radius_error", worst)
+        mine = basis(u, v) @ pts
+        worst = max(worst, float(np.abs(np.array(x) - mine).max()))
+print("max_interpolation_diff", worst)
 "#;
+    let ours: Vec<String> = lagrange_triangle_nodes(order)
+        .into_iter()
+        .flatten()
+        .map(|v| format!("{v:?}"))
+        .collect();
     let out = Command::new("python3")
         .args(["-c", script])
         .arg(path)
+        .arg(order.to_string())
+        .arg(ours.join(" "))
         .output()
         .expect("run python3");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -306,6 +322,12 @@ print("max_radius_error", worst)
         "VTK failed to read {}:\n{stdout}\n{}",
         path.display(),
         String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("ERROR") && !stderr.contains("Warning"),
+        "VTK complained reading {}:\n{stderr}",
+        path.display()
     );
     println!("VTK read back {}:\n{stdout}", path.display());
     let field = |key: &str| -> Vec<f64> {
@@ -331,10 +353,11 @@ print("max_radius_error", worst)
             "VTK node layout {pc:?} != ours {ours:?}"
         );
     }
-    // Interpolation error of the octahedron's P_k patches of the unit sphere.
-    let tol = [0.0, 0.45, 0.06, 0.03][order];
-    let err = field("max_radius_error ")[0];
-    assert!(err < tol, "VTK's interpolant is {err} off the sphere");
+    let diff = field("max_interpolation_diff ")[0];
+    assert!(
+        diff < 1e-12,
+        "VTK interpolates the cells differently: {diff}"
+    );
 }
 
 /// Whether `python3 -c "import meshio"` works. Without it: fail under CI=true, warn

@@ -164,7 +164,11 @@ fn lin_range(mm: Option<(f64, f64)>) -> (f64, f64) {
             let scale = lo.abs().max(hi.abs());
             if hi - lo > 1e-12 * scale {
                 let pad = 0.05 * (hi - lo);
-                (lo - pad, hi + pad)
+                if (lo - pad).is_finite() && (hi + pad).is_finite() {
+                    (lo - pad, hi + pad)
+                } else {
+                    (lo, hi)
+                }
             } else {
                 let d = if scale == 0.0 { 1.0 } else { 0.1 * scale };
                 (lo - d, hi + d)

@@ -419,10 +419,10 @@ impl Run {
                     self.account(&r);
                     self.write_row(&r)?;
                     let n = self.state.step;
-                    if n == self.config.steps || n % self.config.output_every == 0 {
+                    if n == self.config.steps || n.is_multiple_of(self.config.output_every) {
                         self.write_frame()?;
                     }
-                    if n == self.config.steps || n % self.config.checkpoint_every == 0 {
+                    if n == self.config.steps || n.is_multiple_of(self.config.checkpoint_every) {
                         self.checkpoint()?;
                     }
                     let d = self.diag;
@@ -531,18 +531,18 @@ impl Run {
             ));
         }
         let da = ((d.area - d0.area) / d0.area).abs();
-        if !(da <= c.max_d_area) {
+        if da.is_nan() || da > c.max_d_area {
             return Err(format!("ΔA = {da:e} beyond the bound {}", c.max_d_area));
         }
         let dv = ((d.volume - d0.volume) / d0.volume).abs();
-        if !(dv <= c.max_d_volume) {
+        if dv.is_nan() || dv > c.max_d_volume {
             return Err(format!("ΔV = {dv:e} beyond the bound {}", c.max_d_volume));
         }
-        if !(d.q_s <= c.max_q_s) {
+        if d.q_s.is_nan() || d.q_s > c.max_q_s {
             return Err(format!("q_S = {} beyond the bound {}", d.q_s, c.max_q_s));
         }
         let prev = self.extrema.last_e_total;
-        if !(d.e_total <= prev * (1.0 + c.max_energy_growth) + 1e-12) {
+        if d.e_total.is_nan() || d.e_total > prev * (1.0 + c.max_energy_growth) + 1e-12 {
             return Err(format!(
                 "E_total grew from {prev:e} to {:e} in one step (bound {} relative)",
                 d.e_total, c.max_energy_growth

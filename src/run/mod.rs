@@ -161,6 +161,10 @@ pub struct Summary {
     pub precision: String,
     /// Linear solver.
     pub solver: String,
+    /// Killing residuals r₀…r₃ at the final state (killing scene only).
+    pub killing_residuals: Option<crate::scheme::killing::KillingResiduals>,
+    /// Spread (max − min) of ω over the last quarter of the run.
+    pub omega_spread_last_quarter: f64,
     /// "completed", "interrupted", or "stopped: …".
     pub status: String,
 }
@@ -453,7 +457,19 @@ impl Run {
             }
         }
         self.checkpoint()?;
-        let s = self.summary(status);
+        let mut s = self.summary(status);
+        if self.config.scenario == crate::scene::Scene::Killing {
+            s.killing_residuals = crate::scheme::killing::killing_residuals(
+                &self.surface,
+                &self.re_el,
+                &self.state,
+                self.diag.omega,
+                self.diag.centroid,
+                self.config.be,
+            )
+            .ok();
+        }
+        s.omega_spread_last_quarter = self.csv.omega_spread_last_quarter();
         let text = serde_json::to_string_pretty(&s).unwrap_or_default();
         crate::io::atomic::write_atomic(&self.config.out.join("summary.json"), text.as_bytes())?;
         Ok(s)
@@ -592,6 +608,8 @@ impl Run {
             adapter: "cpu".into(),
             precision: "f64".into(),
             solver: "faer-lu".into(),
+            killing_residuals: None,
+            omega_spread_last_quarter: 0.0,
             status,
         }
     }

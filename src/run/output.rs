@@ -74,6 +74,33 @@ pub struct CsvWriter {
 }
 
 impl CsvWriter {
+    /// max − min of ω over the last quarter of the rows written so far (read back from the
+    /// file, so a resumed run sees its whole history).
+    pub fn omega_spread_last_quarter(&self) -> f64 {
+        let Ok(text) = std::fs::read_to_string(&self.path) else {
+            return f64::NAN;
+        };
+        let col = CSV_HEADER
+            .split(',')
+            .position(|c| c == "omega")
+            .unwrap_or(14);
+        let om: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split(',').nth(col).and_then(|v| v.parse().ok()))
+            .collect();
+        let tail = &om[om.len() - om.len() / 4..];
+        let max = tail.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let min = tail.iter().cloned().fold(f64::INFINITY, f64::min);
+        if tail.is_empty() {
+            0.0
+        } else {
+            max - min
+        }
+    }
+}
+
+impl CsvWriter {
     /// Creates the file with its header.
     pub fn create(path: &Path) -> Result<Self, IoError> {
         write_atomic(path, format!("{CSV_HEADER}\n").as_bytes())?;

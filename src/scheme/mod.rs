@@ -2,6 +2,7 @@
 
 pub mod curvature;
 pub mod diagnostics;
+pub mod killing;
 pub mod step;
 
 pub use diagnostics::{diagnostics, Diagnostics};

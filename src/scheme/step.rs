@@ -279,13 +279,16 @@ impl Stepper {
 /// |S| of the current surface (elements that fail to evaluate contribute nothing; the
 /// assembly has already rejected inverted elements).
 pub fn surface_area(surface: &Surface, re: &ReferenceElement) -> f64 {
-    (0..surface.n_cells())
+    // Collected, then summed in element order: a parallel reduction would round
+    // differently from run to run, and resumed runs must be bit-identical.
+    let parts: Vec<f64> = (0..surface.n_cells())
         .into_par_iter()
         .map_init(Vec::new, |nodes, e| {
             surface.cell_nodes(e, nodes);
             crate::fe::geometry::ElementGeometry::compute(re, nodes).map_or(0.0, |g| g.area())
         })
-        .sum()
+        .collect();
+    parts.iter().sum()
 }
 
 /// (‖div_P u‖_{L²}, ∫|u|) on the current surface.

@@ -21,4 +21,5 @@ pub mod run;
 pub mod scene;
 pub mod scheme;
 pub mod solve;
+pub mod study;
 pub mod verify;

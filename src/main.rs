@@ -67,11 +67,92 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Parameter and refinement studies.
+    Study {
+        #[command(subcommand)]
+        what: StudyKind,
+    },
     /// Write the standard plots of a run directory.
     Plot {
         /// Run directory.
         dir: PathBuf,
     },
+}
+
+#[derive(Subcommand)]
+enum StudyKind {
+    /// Refinement over icosphere levels (τ ∼ h³ by default): convergence.csv + plots.
+    Convergence {
+        /// killing or perturbed-sphere.
+        #[arg(long)]
+        scenario: String,
+        /// Levels A..B.
+        #[arg(long, default_value = "1..3")]
+        levels: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// τ = c h³ (cubic) or τ = c (fixed).
+        #[arg(long, value_enum, default_value = "cubic")]
+        tau_scaling: Scaling,
+        /// The constant c.
+        #[arg(long, default_value_t = 0.1)]
+        tau_c: f64,
+        /// End time.
+        #[arg(long, default_value_t = 0.2)]
+        t_end: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Time-step convergence at a fixed mesh against the finest τ.
+    Time {
+        /// Scene.
+        #[arg(long)]
+        scenario: String,
+        /// Mesh.
+        #[arg(long)]
+        mesh: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// Comma-separated τ values, finest last (the reference).
+        #[arg(long, default_value = "0.02,0.01,0.005,0.0025,0.000625")]
+        taus: String,
+        /// End time.
+        #[arg(long, default_value_t = 0.2)]
+        t_end: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The paper's Table 1: ω and r₀…r₃ for (Re, Be) pairs.
+    KillingTable {
+        /// Mesh.
+        #[arg(long, default_value = "sphere:2")]
+        mesh: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// τ.
+        #[arg(long, default_value_t = 0.02)]
+        tau: f64,
+        /// End time.
+        #[arg(long, default_value_t = 10.0)]
+        t_end: f64,
+        /// Re:Be pairs.
+        #[arg(long, default_value = "1:2,10:2,1:0.5,1:8")]
+        pairs: String,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Scaling {
+    Cubic,
+    Fixed,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -227,6 +308,7 @@ fn real_main() -> Result<()> {
             levels,
             json,
         }) => verify_cmd(what, order, &levels, json),
+        Some(Command::Study { what }) => study_cmd(what),
         Some(Command::Plot { dir }) => {
             for p in fds_gpu::io::plot::plot_run_dir(&dir)? {
                 println!("{}", p.display());
@@ -471,7 +553,10 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
             let eu: Vec<f64> = lv.iter().map(|l| l.velocity_error).collect();
             let ed: Vec<f64> = lv.iter().map(|l| l.divergence_error).collect();
             let ep: Vec<f64> = lv.iter().map(|l| l.pressure_error).collect();
+            let et: Vec<f64> = lv.iter().map(|l| l.tangential_error).collect();
+            let en: Vec<f64> = lv.iter().map(|l| l.normal_error).collect();
             let (ou, od, op) = (eoc(&h, &eu), eoc(&h, &ed), eoc(&h, &ep));
+            let (ot, on) = (eoc(&h, &et), eoc(&h, &en));
             println!("stationary surface Stokes on the unit sphere, Taylor–Hood P{k}/P{}, Re = 1, manufactured solution c = d = 1", k - 1);
             println!(
                 "{:>5} {:>9} {:>8} {:>10} {:>5} {:>12} {:>5} {:>10} {:>5} {:>8}",
@@ -499,6 +584,89 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
                     l.seconds
                 );
             }
+        }
+    }
+    Ok(())
+}
+
+fn parse_list(s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .with_context(|| format!("'{v}' in '{s}' is not a number"))
+        })
+        .collect()
+}
+
+fn study_cmd(what: StudyKind) -> Result<()> {
+    let interrupt = interrupt_flag()?;
+    match what {
+        StudyKind::Convergence {
+            scenario,
+            levels,
+            order,
+            tau_scaling,
+            tau_c,
+            t_end,
+            out,
+        } => {
+            let lv = parse_levels(&levels)?;
+            let out = out.unwrap_or_else(|| fds_gpu::study::default_out("convergence"));
+            let scaling = match tau_scaling {
+                Scaling::Cubic => fds_gpu::study::TauScaling::Cubic,
+                Scaling::Fixed => fds_gpu::study::TauScaling::Fixed,
+            };
+            let rows = fds_gpu::study::convergence(
+                &scenario, lv, order, scaling, tau_c, t_end, &out, interrupt,
+            )?;
+            print!("{}", std::fs::read_to_string(out.join("convergence.csv"))?);
+            println!("({} levels; files in {})", rows.len(), out.display());
+        }
+        StudyKind::Time {
+            scenario,
+            mesh,
+            order,
+            taus,
+            t_end,
+            out,
+        } => {
+            let taus = parse_list(&taus)?;
+            if taus.len() < 3 {
+                bail!("--taus: need at least three values (the last is the reference)");
+            }
+            let out = out.unwrap_or_else(|| fds_gpu::study::default_out("time"));
+            fds_gpu::study::time_convergence(
+                &scenario, &mesh, order, &taus, t_end, &out, interrupt,
+            )?;
+            print!(
+                "{}",
+                std::fs::read_to_string(out.join("time_convergence.csv"))?
+            );
+        }
+        StudyKind::KillingTable {
+            mesh,
+            order,
+            tau,
+            t_end,
+            pairs,
+            out,
+        } => {
+            let pairs: Vec<(f64, f64)> = pairs
+                .split(',')
+                .map(|p| {
+                    let (a, b) = p
+                        .split_once(':')
+                        .ok_or_else(|| anyhow::anyhow!("pair '{p}': expected Re:Be"))?;
+                    Ok((a.trim().parse()?, b.trim().parse()?))
+                })
+                .collect::<Result<_>>()?;
+            let out = out.unwrap_or_else(|| fds_gpu::study::default_out("killing-table"));
+            fds_gpu::study::killing_table(&mesh, order, tau, t_end, &pairs, &out, interrupt)?;
+            print!(
+                "{}",
+                std::fs::read_to_string(out.join("killing_table.csv"))?
+            );
         }
     }
     Ok(())

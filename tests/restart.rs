@@ -29,16 +29,46 @@ fn strip_timing(csv: &Csv) -> Vec<Vec<String>> {
 fn resume_is_bit_identical() {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("straight"), tmp.path().join("split"));
-    let common = ["--scenario", "perturbed-sphere", "--mesh", "perturbed-sphere:1", "--tau", "0.01", "--quiet"];
-    let st = bin().args(common).args(["--steps", "20", "--checkpoint-every", "5", "--out"]).arg(&a).status().unwrap();
+    let common = [
+        "--scenario",
+        "perturbed-sphere",
+        "--mesh",
+        "perturbed-sphere:1",
+        "--tau",
+        "0.01",
+        "--quiet",
+    ];
+    let st = bin()
+        .args(common)
+        .args(["--steps", "20", "--checkpoint-every", "5", "--out"])
+        .arg(&a)
+        .status()
+        .unwrap();
     assert!(st.success());
-    let st = bin().args(common).args(["--steps", "10", "--checkpoint-every", "5", "--out"]).arg(&b).status().unwrap();
+    let st = bin()
+        .args(common)
+        .args(["--steps", "10", "--checkpoint-every", "5", "--out"])
+        .arg(&b)
+        .status()
+        .unwrap();
     assert!(st.success());
-    let st = bin().arg("resume").arg(&b).args(["--t-end", "0.2", "--quiet"]).status().unwrap();
+    let st = bin()
+        .arg("resume")
+        .arg(&b)
+        .args(["--t-end", "0.2", "--quiet"])
+        .status()
+        .unwrap();
     assert!(st.success());
-    let (ca, cb) = (Csv::read(&a.join("diagnostics.csv")), Csv::read(&b.join("diagnostics.csv")));
+    let (ca, cb) = (
+        Csv::read(&a.join("diagnostics.csv")),
+        Csv::read(&b.join("diagnostics.csv")),
+    );
     assert_eq!(ca.rows.len(), 21);
-    assert_eq!(strip_timing(&ca), strip_timing(&cb), "resumed diagnostics differ");
+    assert_eq!(
+        strip_timing(&ca),
+        strip_timing(&cb),
+        "resumed diagnostics differ"
+    );
     // The time series of frames continues too.
     let pvd = std::fs::read_to_string(b.join("surface.pvd")).unwrap();
     assert!(pvd.contains("surface_000020.vtu"));
@@ -49,8 +79,24 @@ fn sigkill_leaves_a_loadable_checkpoint() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("k");
     let mut child = bin()
-        .args(["--scenario", "perturbed-sphere", "--mesh", "perturbed-sphere:2", "--tau", "0.001", "--steps", "100000"])
-        .args(["--checkpoint-every", "1", "--output-every", "1000000", "--quiet", "--out"])
+        .args([
+            "--scenario",
+            "perturbed-sphere",
+            "--mesh",
+            "perturbed-sphere:2",
+            "--tau",
+            "0.001",
+            "--steps",
+            "100000",
+        ])
+        .args([
+            "--checkpoint-every",
+            "1",
+            "--output-every",
+            "1000000",
+            "--quiet",
+            "--out",
+        ])
         .arg(&dir)
         .spawn()
         .unwrap();
@@ -68,8 +114,17 @@ fn sigkill_leaves_a_loadable_checkpoint() {
     assert!(c.state.step >= 1);
     // And the run continues from it.
     let t_end = (c.state.step + 2) as f64 * 0.001;
-    let out = bin().arg("resume").arg(&dir).args(["--t-end", &t_end.to_string(), "--quiet"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = bin()
+        .arg("resume")
+        .arg(&dir)
+        .args(["--t-end", &t_end.to_string(), "--quiet"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
@@ -77,23 +132,49 @@ fn sigterm_checkpoints_and_says_interrupted() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("t");
     let mut child = bin()
-        .args(["--scenario", "perturbed-sphere", "--mesh", "perturbed-sphere:2", "--tau", "0.001", "--steps", "100000"])
-        .args(["--checkpoint-every", "1000000", "--quiet", "--no-vtu", "--out"])
+        .args([
+            "--scenario",
+            "perturbed-sphere",
+            "--mesh",
+            "perturbed-sphere:2",
+            "--tau",
+            "0.001",
+            "--steps",
+            "100000",
+        ])
+        .args([
+            "--checkpoint-every",
+            "1000000",
+            "--quiet",
+            "--no-vtu",
+            "--out",
+        ])
         .arg(&dir)
         .spawn()
         .unwrap();
     let csv = dir.join("diagnostics.csv");
     let t0 = std::time::Instant::now();
     while t0.elapsed().as_secs() < 120 {
-        if std::fs::read_to_string(&csv).map(|t| t.lines().count() > 3).unwrap_or(false) {
+        if std::fs::read_to_string(&csv)
+            .map(|t| t.lines().count() > 3)
+            .unwrap_or(false)
+        {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let _ = Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
     let st = child.wait().unwrap();
     assert_eq!(st.code(), Some(130));
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert!(s["status"].as_str().unwrap().starts_with("interrupted"), "{}", s["status"]);
-    fds_gpu::run::checkpoint::read(&dir.join("checkpoint.bin")).expect("checkpoint written on SIGTERM");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        s["status"].as_str().unwrap().starts_with("interrupted"),
+        "{}",
+        s["status"]
+    );
+    fds_gpu::run::checkpoint::read(&dir.join("checkpoint.bin"))
+        .expect("checkpoint written on SIGTERM");
 }

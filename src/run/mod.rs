@@ -8,7 +8,7 @@ pub mod output;
 use crate::fe::geometry::{norm, ReferenceElement, Vec3};
 use crate::mesh::load::load_surface_lifted;
 use crate::mesh::{LoadError, Surface};
-use crate::scheme::curvature::{discrete_mean_curvature, CurvatureError};
+use crate::scheme::curvature::{bgn_mean_curvature, CurvatureError};
 use crate::scheme::step::{divergence_error, StepError};
 use crate::scheme::{diagnostics, Diagnostics, State, StepParams, StepReport, Stepper};
 pub use config::{ConfigError, RunConfig, RunOptions};
@@ -48,6 +48,14 @@ pub enum RunError {
     /// Checkpoint.
     #[error(transparent)]
     Checkpoint(#[from] checkpoint::CheckpointError),
+    /// A run inside a study did not complete.
+    #[error("study run in {dir} did not complete: {status}")]
+    StudyRun {
+        /// Its directory.
+        dir: String,
+        /// Its status.
+        status: String,
+    },
 }
 
 /// Wall-time split of a run.
@@ -233,7 +241,7 @@ impl Run {
                 .map(|&x| config.scenario.initial_velocity(x))
                 .collect(),
             y: vec![[0.0; 3]; n],
-            h: discrete_mean_curvature(&surface, &re_el)?,
+            h: bgn_mean_curvature(&surface, &re_el)?,
             p: vec![0.0; surface.pressure.n_nodes],
             ..Default::default()
         };

@@ -76,3 +76,55 @@ pub fn mean_curvature_with(
     lu.solve_in_place(&mut rhs, 1)?;
     Ok(rhs)
 }
+
+/// The mean curvature of the scheme itself at t = 0: (N) and (K) of SPEC §5 with u = 0, i.e.
+/// find H ∈ V_k and a tangential Y ∈ V_k³ with (Y·ν, h) = 0 and
+/// Σ_i (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) = −Σ_i (∇_S X_i, ∇_S Z_i).
+/// This is the H that the first step would return for τ → 0, so E_H(0) computed from it is
+/// the same discrete quantity as E_H(t) later (the projected curvature of
+/// [`discrete_mean_curvature`] is not: on a flat-faceted mesh the two differ by a factor).
+pub fn bgn_mean_curvature(
+    surface: &Surface,
+    re: &ReferenceElement,
+) -> Result<Vec<f64>, CurvatureError> {
+    use crate::assembly::pattern::Pattern;
+    let nl = re.n_nodes();
+    let nd = 4 * nl;
+    let n = 4 * surface.velocity.n_nodes;
+    let dof = |e: usize, d: usize| 4 * surface.velocity.cell(e)[d / 4] + d % 4;
+    let pattern = Pattern::build(n, surface.n_cells(), nd * nd, |e, l| {
+        (dof(e, l / nd), dof(e, l % nd))
+    });
+    let mut ev = vec![0.0; surface.n_cells() * nd * nd];
+    let mut rhs = vec![0.0; n];
+    let mut nodes = Vec::new();
+    for e in 0..surface.n_cells() {
+        surface.cell_nodes(e, &mut nodes);
+        let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
+        let a = &mut ev[e * nd * nd..(e + 1) * nd * nd];
+        for (q, g) in geo.points.iter().enumerate() {
+            let phi = &re.evals[q].values;
+            for ta in 0..nl {
+                for tb in 0..nl {
+                    let m = g.da * phi[ta] * phi[tb];
+                    let s = g.da * crate::fe::geometry::dot(g.grads[ta], g.grads[tb]);
+                    for i in 0..3 {
+                        // (N) row H_a, column Y_i b; (K) row Y_i a, columns H b and Y_i b.
+                        a[(4 * ta) * nd + 4 * tb + 1 + i] += m * g.normal[i];
+                        a[(4 * ta + 1 + i) * nd + 4 * tb] += m * g.normal[i];
+                        a[(4 * ta + 1 + i) * nd + 4 * tb + 1 + i] += s;
+                    }
+                }
+                for i in 0..3 {
+                    rhs[dof(e, 4 * ta + 1 + i)] -= g.da * g.grads[ta][i];
+                }
+            }
+        }
+    }
+    let mut values = vec![0.0; pattern.nnz()];
+    pattern.scatter(&ev, &mut values);
+    let mut lu = LuSolver::new(pattern.symbolic())?;
+    lu.factor(&values)?;
+    lu.solve_in_place(&mut rhs, 1)?;
+    Ok((0..surface.velocity.n_nodes).map(|g| rhs[4 * g]).collect())
+}

@@ -22,6 +22,10 @@ pub struct StokesLevel {
     pub dofs: usize,
     /// ‖u − u_h‖_{L²}.
     pub velocity_error: f64,
+    /// ‖P(u − u_h)‖_{L²}, tangential part (exact ν = x/|x|).
+    pub tangential_error: f64,
+    /// ‖(u − u_h)·ν‖_{L²}, normal part.
+    pub normal_error: f64,
     /// ‖div_P u_h − g‖_{L²} (g = div_P u exact).
     pub divergence_error: f64,
     /// ‖p − p_h‖_{L²}.
@@ -58,7 +62,7 @@ pub fn stokes_level_with(
     let mut x = sys.rhs.clone();
     lu.solve_in_place(&mut x, 1)?;
     let nv = sys.n_velocity_nodes;
-    let (mut eu, mut ed, mut ep) = (0.0, 0.0, 0.0);
+    let (mut eu, mut ed, mut ep, mut et, mut en) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let mut nodes = Vec::new();
     for e in 0..s.n_cells() {
         s.cell_nodes(e, &mut nodes);
@@ -82,7 +86,13 @@ pub fn stokes_level_with(
                 .map(|(a, &gn)| re.pressure_values[q][a] * x[3 * nv + gn])
                 .sum();
             let u = ms.velocity(g.x);
-            eu += g.da * ((uh[0] - u[0]).powi(2) + (uh[1] - u[1]).powi(2) + (uh[2] - u[2]).powi(2));
+            let d = [uh[0] - u[0], uh[1] - u[1], uh[2] - u[2]];
+            let r = (g.x[0] * g.x[0] + g.x[1] * g.x[1] + g.x[2] * g.x[2]).sqrt();
+            let dn = (d[0] * g.x[0] + d[1] * g.x[1] + d[2] * g.x[2]) / r;
+            let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            eu += g.da * d2;
+            en += g.da * dn * dn;
+            et += g.da * (d2 - dn * dn).max(0.0);
             ed += g.da * (div - ms.divergence(g.x)).powi(2);
             ep += g.da * (ph - ms.pressure(g.x)).powi(2);
         }
@@ -93,6 +103,8 @@ pub fn stokes_level_with(
         h: s.mesh_size(),
         dofs: sys.pattern.n,
         velocity_error: eu.sqrt(),
+        tangential_error: et.sqrt(),
+        normal_error: en.sqrt(),
         divergence_error: ed.sqrt(),
         pressure_error: ep.sqrt(),
         seconds: t0.elapsed().as_secs_f64(),

@@ -223,6 +223,10 @@ struct RunArgs {
     /// Higher-order nodes of file meshes: on the flat triangles or on smooth PN triangles.
     #[arg(long)]
     lift: Option<LiftArg>,
+    /// BGN redistribution sweeps of the initial mesh (re-projected onto built-in exact
+    /// surfaces) before step 0.
+    #[arg(long)]
+    redistribute: Option<usize>,
     /// Stability guard: stop if ΔA exceeds this (default 0.2).
     #[arg(long)]
     max_d_area: Option<f64>,
@@ -262,6 +266,7 @@ impl RunArgs {
                 LiftArg::Flat => fds_gpu::mesh::Lifting::Flat,
                 LiftArg::Smooth => fds_gpu::mesh::Lifting::Smooth,
             }),
+            redistribute: self.redistribute,
             max_d_area: self.max_d_area,
             max_d_volume: self.max_d_volume,
             max_q_s: self.max_q_s,
@@ -559,8 +564,9 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
             let (ot, on) = (eoc(&h, &et), eoc(&h, &en));
             println!("stationary surface Stokes on the unit sphere, Taylor–Hood P{k}/P{}, Re = 1, manufactured solution c = d = 1", k - 1);
             println!(
-                "{:>5} {:>9} {:>8} {:>10} {:>5} {:>12} {:>5} {:>10} {:>5} {:>8}",
-                "level", "h", "dofs", "|u-uh|", "eoc", "|divu-g|", "eoc", "|p-ph|", "eoc", "secs"
+                "{:>5} {:>9} {:>8} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>8}",
+                "level", "h", "dofs", "|u-uh|", "eoc", "|P(u-uh)|", "eoc", "|(u-uh).n|", "eoc",
+                "|divu-g|", "eoc", "|p-ph|", "eoc", "secs"
             );
             for (i, l) in lv.iter().enumerate() {
                 let f = |e: &Vec<f64>| {
@@ -571,17 +577,9 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
                     }
                 };
                 println!(
-                    "{:>5} {:>9.5} {:>8} {:>10.3e} {:>5} {:>12.3e} {:>5} {:>10.3e} {:>5} {:>8.2}",
-                    l.level,
-                    l.h,
-                    l.dofs,
-                    eu[i],
-                    f(&ou),
-                    ed[i],
-                    f(&od),
-                    ep[i],
-                    f(&op),
-                    l.seconds
+                    "{:>5} {:>9.5} {:>8} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>8.2}",
+                    l.level, l.h, l.dofs, eu[i], f(&ou), et[i], f(&ot), en[i], f(&on), ed[i], f(&od),
+                    ep[i], f(&op), l.seconds
                 );
             }
         }

@@ -49,6 +49,8 @@ pub struct RunOptions {
     pub vtu: Option<bool>,
     /// Placement of the higher-order nodes of file meshes: flat or smooth (PN triangles).
     pub lift: Option<Lifting>,
+    /// BGN redistribution sweeps of the initial mesh before step 0 (0: none).
+    pub redistribute: Option<usize>,
 }
 
 /// Errors of the configuration.
@@ -120,6 +122,9 @@ pub struct RunConfig {
     /// Node lifting of file meshes.
     #[serde(default)]
     pub lift: Lifting,
+    /// Initial BGN redistribution sweeps.
+    #[serde(default)]
+    pub redistribute: usize,
 }
 
 impl RunOptions {
@@ -159,7 +164,8 @@ impl RunOptions {
             max_q_s,
             max_energy_growth,
             vtu,
-            lift
+            lift,
+            redistribute
         )
     }
 
@@ -254,6 +260,7 @@ impl RunOptions {
             )?,
             vtu: self.vtu.unwrap_or(true),
             lift: self.lift.unwrap_or(d.lift),
+            redistribute: self.redistribute.unwrap_or(0),
         })
     }
 }

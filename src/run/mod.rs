@@ -224,7 +224,12 @@ pub struct Run {
 impl Run {
     /// Sets up a new run in `config.out` (created; must be empty of a previous run).
     pub fn new(config: RunConfig, interrupt: Arc<AtomicBool>) -> Result<Self, RunError> {
-        let (surface, _report) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
+        let (mut surface, _report) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
+        crate::scheme::curvature::redistribute(
+            &mut surface,
+            &ReferenceElement::new(config.order),
+            config.redistribute,
+        )?;
         output::prepare_dir(&config.out)?;
         let params = StepParams {
             tau: config.tau,

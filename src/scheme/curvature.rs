@@ -87,6 +87,14 @@ pub fn bgn_mean_curvature(
     surface: &Surface,
     re: &ReferenceElement,
 ) -> Result<Vec<f64>, CurvatureError> {
+    Ok(bgn_system(surface, re)?.0)
+}
+
+/// The (N)+(K) system with u = 0: returns H and the tangential redistribution Y.
+pub fn bgn_system(
+    surface: &Surface,
+    re: &ReferenceElement,
+) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
     use crate::assembly::pattern::Pattern;
     let nl = re.n_nodes();
     let nd = 4 * nl;
@@ -126,5 +134,33 @@ pub fn bgn_mean_curvature(
     let mut lu = LuSolver::new(pattern.symbolic())?;
     lu.factor(&values)?;
     lu.solve_in_place(&mut rhs, 1)?;
-    Ok((0..surface.velocity.n_nodes).map(|g| rhs[4 * g]).collect())
+    let nv = surface.velocity.n_nodes;
+    Ok((
+        (0..nv).map(|g| rhs[4 * g]).collect(),
+        (0..nv)
+            .map(|g| [rhs[4 * g + 1], rhs[4 * g + 2], rhs[4 * g + 3]])
+            .collect(),
+    ))
+}
+
+/// Moves the nodes `sweeps` times by the BGN redistribution Y of [`bgn_system`] (a
+/// tangential reparametrization), projecting back onto the exact surface when it is known,
+/// so a run can start from a mesh in BGN equilibrium instead of paying the first-step kick
+/// of SPEC §9.
+pub fn redistribute(
+    surface: &mut Surface,
+    re: &ReferenceElement,
+    sweeps: usize,
+) -> Result<(), CurvatureError> {
+    for _ in 0..sweeps {
+        let (_, y) = bgn_system(surface, re)?;
+        for (x, d) in surface.nodes.iter_mut().zip(&y) {
+            let p = [x[0] + d[0], x[1] + d[1], x[2] + d[2]];
+            *x = match surface.exact {
+                Some(ex) => ex.lift(p),
+                None => p,
+            };
+        }
+    }
+    Ok(())
 }

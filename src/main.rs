@@ -227,6 +227,10 @@ struct RunArgs {
     /// surfaces) before step 0.
     #[arg(long)]
     redistribute: Option<usize>,
+    /// Adaptive time stepping: a step that trips the stability guard is rejected and
+    /// retried with τ/2; τ grows again (×1.5, up to --tau) after 10 accepted steps.
+    #[arg(long)]
+    adaptive: bool,
     /// Stability guard: stop if ΔA exceeds this (default 0.2).
     #[arg(long)]
     max_d_area: Option<f64>,
@@ -267,6 +271,7 @@ impl RunArgs {
                 LiftArg::Smooth => fds_gpu::mesh::Lifting::Smooth,
             }),
             redistribute: self.redistribute,
+            adaptive: self.adaptive.then_some(true),
             max_d_area: self.max_d_area,
             max_d_volume: self.max_d_volume,
             max_q_s: self.max_q_s,

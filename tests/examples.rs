@@ -4,7 +4,9 @@ use std::process::Command;
 
 fn run_config(name: &str, extra: &[&str]) {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples").join(name);
+    let cfg = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name);
     let out = Command::new(env!("CARGO_BIN_EXE_fds-gpu"))
         .arg("run")
         .arg("--config")
@@ -14,9 +16,14 @@ fn run_config(name: &str, extra: &[&str]) {
         .arg(tmp.path().join("r"))
         .output()
         .unwrap();
-    assert!(out.status.success(), "{name}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("r/summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("r/summary.json")).unwrap())
+            .unwrap();
     assert_eq!(s["status"], "completed");
     let resolved = std::fs::read_to_string(tmp.path().join("r/config.toml")).unwrap();
     assert!(resolved.contains("order = "), "resolved config written");
@@ -39,5 +46,8 @@ fn perturbed_sphere_example_runs() {
 /// checks every other key of the file.
 #[test]
 fn bunny_example_parses_and_runs_coarse() {
-    run_config("bunny.toml", &["--mesh", "bunny:500", "--order", "2", "--t-end", "1e-5"]);
+    run_config(
+        "bunny.toml",
+        &["--mesh", "bunny:500", "--order", "2", "--t-end", "1e-5"],
+    );
 }

@@ -47,6 +47,8 @@ pub struct Checkpoint {
     pub extrema: Extrema,
     /// Wall seconds so far.
     pub wall_seconds: f64,
+    /// τ of the next step (adaptive runs change it).
+    pub tau: f64,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -55,6 +57,10 @@ struct Header {
     step: usize,
     t: f64,
     lambda: f64,
+    #[serde(default)]
+    prev_tau: f64,
+    #[serde(default)]
+    tau: f64,
     n_nodes: usize,
     n_pressure: usize,
     diag0: Diagnostics,
@@ -69,6 +75,8 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         step: ck.state.step,
         t: ck.state.t,
         lambda: ck.state.lambda,
+        prev_tau: ck.state.prev_tau,
+        tau: ck.tau,
         n_nodes: ck.nodes.len(),
         n_pressure: ck.state.p.len(),
         diag0: ck.diag0,
@@ -153,6 +161,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     let p: Vec<f64> = (0..h.n_pressure)
         .map(|_| vals.next().unwrap_or(f64::NAN))
         .collect();
+    let tau = if h.tau > 0.0 { h.tau } else { h.config.tau };
     Ok(Checkpoint {
         config: h.config,
         state: State {
@@ -163,11 +172,13 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
             h: hvals,
             p,
             lambda: h.lambda,
+            prev_tau: h.prev_tau,
         },
         nodes,
         nodes0,
         diag0: h.diag0,
         extrema: h.extrema,
         wall_seconds: h.wall_seconds,
+        tau,
     })
 }

@@ -51,6 +51,8 @@ pub struct RunOptions {
     pub lift: Option<Lifting>,
     /// BGN redistribution sweeps of the initial mesh before step 0 (0: none).
     pub redistribute: Option<usize>,
+    /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
+    pub adaptive: Option<bool>,
 }
 
 /// Errors of the configuration.
@@ -125,6 +127,9 @@ pub struct RunConfig {
     /// Initial BGN redistribution sweeps.
     #[serde(default)]
     pub redistribute: usize,
+    /// Adaptive τ.
+    #[serde(default)]
+    pub adaptive: bool,
 }
 
 impl RunOptions {
@@ -165,7 +170,8 @@ impl RunOptions {
             max_energy_growth,
             vtu,
             lift,
-            redistribute
+            redistribute,
+            adaptive
         )
     }
 
@@ -261,6 +267,7 @@ impl RunOptions {
             vtu: self.vtu.unwrap_or(true),
             lift: self.lift.unwrap_or(d.lift),
             redistribute: self.redistribute.unwrap_or(0),
+            adaptive: self.adaptive.unwrap_or(false),
         })
     }
 }

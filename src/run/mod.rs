@@ -94,6 +94,12 @@ pub struct Extrema {
     pub seconds: Seconds,
     /// Last E_total (energy guard).
     pub last_e_total: f64,
+    /// Steps rejected by adaptive stepping.
+    #[serde(default)]
+    pub rejected_steps: usize,
+    /// Smallest τ of an accepted step.
+    #[serde(default)]
+    pub tau_min_used: f64,
 }
 
 /// summary.json.
@@ -153,6 +159,10 @@ pub struct Summary {
     pub phi_max: f64,
     /// Steps with λ held at 0 by the guard.
     pub lambda_guarded_steps: usize,
+    /// Steps rejected and retried with τ/2 (adaptive runs).
+    pub rejected_steps: usize,
+    /// Smallest τ used.
+    pub tau_min_used: f64,
     /// Final |∫ u| (linear momentum).
     pub momentum_final: f64,
     /// max |X − X⁰|.
@@ -369,7 +379,7 @@ impl Run {
             wall_s: wall,
             phi_delta: r.phi_delta,
             lambda_guarded: r.lambda_guarded as u8,
-            tau: self.config.tau,
+            tau: self.stepper.params.tau,
             momentum: d.momentum,
             max_u,
             min_sqrt_g: d.min_sqrt_g,
@@ -397,6 +407,7 @@ impl Run {
                 diag0: self.diag0,
                 extrema: self.extrema,
                 wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
+                tau: self.stepper.params.tau,
             },
         )?;
         Ok(())
@@ -405,7 +416,22 @@ impl Run {
     /// Runs the time loop to the end, or until the guard stops it or an interrupt arrives.
     pub fn execute(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<Summary, RunError> {
         let mut status = String::from("completed");
-        while self.state.step < self.config.steps {
+        let tau_max = self.config.tau;
+        let tau_min = self.config.tau * 1e-4;
+        let mut accepted_since_change = 0usize;
+        loop {
+            let done = if self.config.adaptive {
+                self.state.t >= self.config.t_end * (1.0 - 1e-12)
+            } else {
+                self.state.step >= self.config.steps
+            };
+            if done {
+                break;
+            }
+            if self.config.adaptive {
+                let left = self.config.t_end - self.state.t;
+                self.stepper.params.tau = self.stepper.params.tau.min(left);
+            }
             if self.interrupt.load(Ordering::SeqCst) {
                 status = format!(
                     "interrupted at step {} (t = {}); resume with `fds-gpu resume {}`",
@@ -436,6 +462,13 @@ impl Run {
                     self.account(&r);
                     self.write_row(&r)?;
                     let n = self.state.step;
+                    if self.config.adaptive {
+                        accepted_since_change += 1;
+                        if accepted_since_change >= 10 && self.stepper.params.tau < tau_max {
+                            self.stepper.params.tau = (self.stepper.params.tau * 1.5).min(tau_max);
+                            accepted_since_change = 0;
+                        }
+                    }
                     if n == self.config.steps || n.is_multiple_of(self.config.output_every) {
                         self.write_frame()?;
                     }
@@ -454,11 +487,21 @@ impl Run {
                     });
                     self.extrema.seconds.other += t_other.elapsed().as_secs_f64();
                 }
+                Err(why) if self.config.adaptive && self.stepper.params.tau / 2.0 >= tau_min => {
+                    // Reject: back to the last good state, halve τ, try again.
+                    self.surface.nodes = good_nodes;
+                    self.state = good_state;
+                    self.diag = good_diag;
+                    self.stepper.params.tau /= 2.0;
+                    self.extrema.rejected_steps += 1;
+                    accepted_since_change = 0;
+                    let _ = why;
+                }
                 Err(why) => {
                     status = format!(
                         "stopped: {why}, in step {} (t = {}); the last good state (step {}) is in checkpoint.bin and the last frame",
                         good_state.step + 1,
-                        good_state.t + self.config.tau,
+                        good_state.t + self.stepper.params.tau,
                         good_state.step
                     );
                     self.surface.nodes = good_nodes;
@@ -514,6 +557,12 @@ impl Run {
             .map(|(a, b)| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]))
             .fold(0.0, f64::max);
         e.max_displacement = e.max_displacement.max(disp);
+        let tau = self.stepper.params.tau;
+        e.tau_min_used = if e.tau_min_used > 0.0 {
+            e.tau_min_used.min(tau)
+        } else {
+            tau
+        };
         e.seconds.assembly += r.seconds[0];
         e.seconds.factorization += r.seconds[1];
         e.seconds.solve += r.seconds[2];
@@ -613,6 +662,12 @@ impl Run {
             q_s_max: e.q_s_max,
             phi_max: e.phi_max,
             lambda_guarded_steps: e.lambda_guarded_steps,
+            rejected_steps: e.rejected_steps,
+            tau_min_used: if e.tau_min_used > 0.0 {
+                e.tau_min_used
+            } else {
+                self.config.tau
+            },
             momentum_final: norm(d.momentum),
             max_displacement: e.max_displacement,
             wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),

@@ -43,6 +43,10 @@ pub struct State {
     pub p: Vec<f64>,
     /// Last λ.
     pub lambda: f64,
+    /// τ of the step that produced Y^n (the mesh velocity is Y^n/τ_prev; differs from the
+    /// current τ only with adaptive stepping). 0 before the first step.
+    #[serde(default)]
+    pub prev_tau: f64,
 }
 
 /// What one step measured about its own solve.
@@ -149,7 +153,11 @@ impl Stepper {
         let (lm, ld) = (self.layout.len(), self.layout.local_dofs());
         let re = &self.re;
         let layout = &self.layout;
-        let tau = p.tau;
+        let tau = if state.prev_tau > 0.0 {
+            state.prev_tau
+        } else {
+            p.tau
+        };
         self.elem_mat
             .par_chunks_mut(lm)
             .zip(self.elem_rhs.par_chunks_mut(ld))
@@ -265,6 +273,7 @@ impl Stepper {
         state.lambda = lambda;
         state.step += 1;
         state.t += p.tau;
+        state.prev_tau = p.tau;
         let t4 = Instant::now();
         report.seconds = [
             (t1 - t0).as_secs_f64(),

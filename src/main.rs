@@ -126,6 +126,33 @@ enum StudyKind {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Largest stable τ per (Be, Re) over a τ/h³ grid: stability.csv + heat map.
+    Stability {
+        /// Scene.
+        #[arg(long, default_value = "perturbed-sphere")]
+        scenario: String,
+        /// Mesh.
+        #[arg(long, default_value = "perturbed-sphere:1")]
+        mesh: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// Be values.
+        #[arg(long, default_value = "0.01,0.1,1,10")]
+        be: String,
+        /// Re values.
+        #[arg(long, default_value = "0.01,1,100")]
+        re: String,
+        /// τ/h³ grid.
+        #[arg(long, default_value = "0.01,0.03,0.1,0.3,1,3")]
+        tau_over_h3: String,
+        /// Horizon.
+        #[arg(long, default_value_t = 0.5)]
+        t_end: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// The paper's Table 1: ω and r₀…r₃ for (Re, Be) pairs.
     KillingTable {
         /// Mesh.
@@ -646,6 +673,13 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                 "{}",
                 std::fs::read_to_string(out.join("time_convergence.csv"))?
             );
+        }
+        StudyKind::Stability { scenario, mesh, order, be, re, tau_over_h3, t_end, out } => {
+            let out = out.unwrap_or_else(|| fds_gpu::study::default_out("stability"));
+            let (bes, res, taus) = (parse_list(&be)?, parse_list(&re)?, parse_list(&tau_over_h3)?);
+            fds_gpu::study::stability(&scenario, &mesh, order, &bes, &res, &taus, t_end, &out, interrupt)?;
+            print!("{}", std::fs::read_to_string(out.join("stability.csv"))?);
+            println!("heat map: {}", out.join("stability.png").display());
         }
         StudyKind::KillingTable {
             mesh,

@@ -674,10 +674,25 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                 std::fs::read_to_string(out.join("time_convergence.csv"))?
             );
         }
-        StudyKind::Stability { scenario, mesh, order, be, re, tau_over_h3, t_end, out } => {
+        StudyKind::Stability {
+            scenario,
+            mesh,
+            order,
+            be,
+            re,
+            tau_over_h3,
+            t_end,
+            out,
+        } => {
             let out = out.unwrap_or_else(|| fds_gpu::study::default_out("stability"));
-            let (bes, res, taus) = (parse_list(&be)?, parse_list(&re)?, parse_list(&tau_over_h3)?);
-            fds_gpu::study::stability(&scenario, &mesh, order, &bes, &res, &taus, t_end, &out, interrupt)?;
+            let (bes, res, taus) = (
+                parse_list(&be)?,
+                parse_list(&re)?,
+                parse_list(&tau_over_h3)?,
+            );
+            fds_gpu::study::stability(
+                &scenario, &mesh, order, &bes, &res, &taus, t_end, &out, interrupt,
+            )?;
             print!("{}", std::fs::read_to_string(out.join("stability.csv"))?);
             println!("heat map: {}", out.join("stability.png").display());
         }

@@ -603,9 +603,10 @@ impl Run {
         let c = &self.config;
         let d0 = &self.diag0;
         if d.min_sqrt_g < 1e-6 * d0.min_sqrt_g {
+            let (e, x) = d.min_sqrt_g_at;
             return Err(format!(
-                "collapsed element: min √g = {:e} (initial {:e})",
-                d.min_sqrt_g, d0.min_sqrt_g
+                "collapsed element {e} near ({:.4}, {:.4}, {:.4}): min √g = {:e} (initial {:e})",
+                x[0], x[1], x[2], d.min_sqrt_g, d0.min_sqrt_g
             ));
         }
         let da = ((d.area - d0.area) / d0.area).abs();

@@ -40,6 +40,9 @@ pub struct Diagnostics {
     pub h: f64,
     /// Smallest √g over all quadrature points.
     pub min_sqrt_g: f64,
+    /// The element where √g is smallest, and that quadrature point's position.
+    #[serde(default)]
+    pub min_sqrt_g_at: (usize, Vec3),
 }
 
 #[derive(Default, Clone, Copy)]
@@ -53,6 +56,7 @@ struct Sums {
     // moments for ω and L_z about the origin, corrected by c afterwards
     h1: f64,
     min_g: f64,
+    min_at: (usize, Vec3),
 }
 
 /// Evaluates the diagnostics. `be`, `re` are the physics parameters.
@@ -102,7 +106,10 @@ pub fn diagnostics(
                 s.x[c] += g.da * g.x[c];
                 s.u[c] += g.da * u[c];
             }
-            s.min_g = s.min_g.min(g.sqrt_g);
+            if g.sqrt_g < s.min_g {
+                s.min_g = g.sqrt_g;
+                s.min_at = (e, g.x);
+            }
         }
     }
     let c = [s.x[0] / s.area, s.x[1] / s.area, s.x[2] / s.area];
@@ -144,5 +151,6 @@ pub fn diagnostics(
         q_t_max,
         h,
         min_sqrt_g: s.min_g,
+        min_sqrt_g_at: s.min_at,
     })
 }

@@ -381,10 +381,18 @@ pub fn stability(
             });
         }
     }
-    let mut text = format!("# mesh {mesh}, k = {order}, h = {h}, horizon T = {t_end}\nre,be,max_tau_over_h3,max_tau\n");
+    let mut text = format!(
+        "# mesh {mesh}, k = {order}, h = {h}, horizon T = {t_end}\nre,be,max_tau_over_h3,max_tau\n"
+    );
     for c in &cells {
         let f = |v: Option<f64>| v.map_or("none".to_string(), |x| x.to_string());
-        text.push_str(&format!("{},{},{},{}\n", c.re, c.be, f(c.max_tau_over_h3), f(c.max_tau)));
+        text.push_str(&format!(
+            "{},{},{},{}\n",
+            c.re,
+            c.be,
+            f(c.max_tau_over_h3),
+            f(c.max_tau)
+        ));
     }
     crate::io::atomic::write_atomic(&out.join("stability.csv"), text.as_bytes())?;
     let values: Vec<Option<f64>> = cells.iter().map(|c| c.max_tau_over_h3).collect();

@@ -1,0 +1,191 @@
+//! The stability guard: each condition, provoked on purpose, ends the run with a status that
+//! names it, a non-zero exit, a loadable last-good checkpoint, and no NaN in any file.
+
+use std::path::Path;
+use std::process::Command;
+
+fn run(dir: &Path, args: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fds-gpu"))
+        .args(args)
+        .args(["--quiet", "--out"])
+        .arg(dir)
+        .output()
+        .unwrap();
+    let s = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json written");
+    (out.status.code(), serde_json::from_str(&s).unwrap())
+}
+
+fn no_nan_anywhere(dir: &Path) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ["csv", "json", "toml", "pvd"].contains(&ext) {
+            let t = std::fs::read_to_string(&p).unwrap().to_ascii_lowercase();
+            assert!(
+                !t.contains("nan") && !t.contains("inf,"),
+                "{} holds a non-finite value",
+                p.display()
+            );
+        }
+    }
+    let ck =
+        fds_gpu::run::checkpoint::read(&dir.join("checkpoint.bin")).expect("loadable checkpoint");
+    assert!(ck
+        .nodes
+        .iter()
+        .flatten()
+        .chain(ck.state.u.iter().flatten())
+        .all(|x| x.is_finite()));
+    assert!(ck.state.h.iter().chain(&ck.state.p).all(|x| x.is_finite()));
+}
+
+fn check(name: &str, args: &[&str], want: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join(name);
+    let (code, s) = run(&dir, args);
+    let status = s["status"].as_str().unwrap().to_string();
+    println!("{name}: exit {code:?}, {status}");
+    assert_eq!(code, Some(1), "{name}: {status}");
+    assert!(
+        status.starts_with("stopped: ") && status.contains(want),
+        "{name}: {status}"
+    );
+    no_nan_anywhere(&dir);
+}
+
+const BASE: [&str; 6] = [
+    "--scenario",
+    "perturbed-sphere",
+    "--mesh",
+    "perturbed-sphere:1",
+    "--steps",
+    "20",
+];
+
+#[test]
+fn guard_area_bound() {
+    check(
+        "area",
+        &[&BASE[..], &["--max-d-area", "1e-9"]].concat(),
+        "ΔA",
+    );
+}
+
+#[test]
+fn guard_volume_bound() {
+    check(
+        "volume",
+        &[
+            &BASE[..],
+            &["--volume-constraint", "off", "--max-d-volume", "1e-9"],
+        ]
+        .concat(),
+        "ΔV",
+    );
+}
+
+#[test]
+fn guard_mesh_quality_bound() {
+    check(
+        "quality",
+        &[&BASE[..], &["--max-q-s", "1.01"]].concat(),
+        "q_S",
+    );
+}
+
+/// A huge step with stiff bending: the explicit geometry overshoots and E_total explodes (or
+/// elements invert first); either way the guard names the cause.
+#[test]
+fn guard_stiff_huge_step() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("stiff");
+    let (code, s) = run(
+        &dir,
+        &[&BASE[..], &["--tau", "1", "--be", "0.001"]].concat(),
+    );
+    let status = s["status"].as_str().unwrap();
+    println!("stiff: exit {code:?}, {status}");
+    assert_eq!(code, Some(1));
+    assert!(
+        [
+            "E_total grew",
+            "inverted element",
+            "collapsed element",
+            "non-finite",
+            "ΔA",
+            "ΔV",
+            "q_S"
+        ]
+        .iter()
+        .any(|w| status.contains(w)),
+        "{status}"
+    );
+    no_nan_anywhere(&dir);
+}
+
+/// The energy bound: the coarse bunny with smooth lifting, at rest, releases its bending
+/// energy in a burst and then E_total rises within a dozen steps of τ = 1e-5 (SPEC §9, the
+/// extreme case); the default 5 % bound per step catches it.
+#[test]
+fn guard_energy_growth_bound() {
+    check(
+        "energy",
+        &[
+            "--scenario",
+            "bunny",
+            "--mesh",
+            "bunny:500",
+            "--lift",
+            "smooth",
+            "--tau",
+            "1e-5",
+            "--steps",
+            "40",
+            "--no-vtu",
+        ],
+        "E_total grew",
+    );
+}
+
+/// With every bound switched off, a huge step must still end in a clear stop on the
+/// geometric or numerical conditions: inverted/collapsed elements, non-finite values or a
+/// failed solve — never NaN in the files.
+#[test]
+fn guard_inversion_or_non_finite() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("inv");
+    let off = [
+        "--max-d-area",
+        "1e300",
+        "--max-d-volume",
+        "1e300",
+        "--max-q-s",
+        "1e300",
+        "--max-energy-growth",
+        "1e300",
+    ];
+    let (code, s) = run(
+        &dir,
+        &[
+            &BASE[..4],
+            &["--tau", "10", "--be", "0.0001", "--steps", "200"],
+            &off[..],
+        ]
+        .concat(),
+    );
+    let status = s["status"].as_str().unwrap();
+    println!("inversion: exit {code:?}, {status}");
+    assert_eq!(code, Some(1));
+    assert!(
+        [
+            "inverted element",
+            "collapsed element",
+            "non-finite",
+            "linear solve failed"
+        ]
+        .iter()
+        .any(|w| status.contains(w)),
+        "{status}"
+    );
+    no_nan_anywhere(&dir);
+}

@@ -1,5 +1,69 @@
-//! Sparse direct solves (faer LU), with the symbolic analysis reused across steps.
+//! Sparse linear solves of the step matrix: interchangeable direct backends behind one
+//! factor/solve API ([`SolverBackend`], chosen by [`SolverKind`]), the factorization-reusing
+//! Krylov solve ([`ReusingSolver`]), and Matrix Market export.
+//!
+//! The symbolic analysis is done once per pattern; `factor` is the numeric factorization of
+//! one step's values; `solve_in_place` solves for one or more right-hand sides.
 
+pub mod backend;
+pub mod krylov;
 pub mod lu;
+pub mod mm;
+#[cfg(feature = "umfpack")]
+pub mod umfpack;
 
-pub use lu::{LuSolver, SolveError};
+pub use backend::{FactorStats, SolverBackend, SolverKind};
+pub use krylov::{ReuseOptions, ReuseStats, ReusingSolver, SolveInfo, SolverConfig};
+pub use lu::{FaerOrdering, LuSolver};
+pub use mm::{write_matrix_market, write_vector_mm};
+
+/// Errors of the linear solve.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    /// The symbolic analysis failed (out of memory, ordering failure).
+    #[error("symbolic LU analysis failed: {0}")]
+    Symbolic(String),
+    /// The numeric factorization failed (a zero pivot: the step matrix is singular).
+    #[error("numeric LU factorization failed: {0}")]
+    Numeric(String),
+    /// A solver name that is not one of the known backends.
+    #[error("unknown linear solver '{name}'; known: {known}")]
+    UnknownSolver {
+        /// What was asked for.
+        name: String,
+        /// The known names.
+        known: String,
+    },
+    /// An ordering name that is not one of the known orderings.
+    #[error("unknown ordering '{name}'; known: {known}")]
+    UnknownOrdering {
+        /// What was asked for.
+        name: String,
+        /// The known names.
+        known: String,
+    },
+    /// A known backend that this build does not include.
+    #[error("linear solver '{kind}' is not in this build (enable the cargo feature '{feature}')")]
+    Unavailable {
+        /// The backend.
+        kind: SolverKind,
+        /// The cargo feature that adds it.
+        feature: &'static str,
+    },
+    /// An external backend reported an error.
+    #[error("{backend}: {message}")]
+    Backend {
+        /// The backend.
+        backend: &'static str,
+        /// Its message.
+        message: String,
+    },
+    /// Writing a matrix or vector file failed.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+}

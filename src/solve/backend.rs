@@ -1,0 +1,222 @@
+//! The interchangeable direct backends behind one factor/solve API.
+
+use super::lu::{FaerOrdering, LuSolver};
+use super::SolveError;
+use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which direct solver factors the step matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum SolverKind {
+    /// faer's supernodal LU with its own ordering, COLAMD on AᵀA (`faer`).
+    #[default]
+    Faer,
+    /// faer's supernodal LU, columns ordered by AMD on A + Aᵀ (`faer-amd`).
+    FaerAmd,
+    /// faer's supernodal LU, columns ordered by METIS nested dissection on A + Aᵀ
+    /// (`faer-metis`; METIS is built from source by the `metis-sys` crate).
+    FaerMetis,
+    /// UMFPACK (SuiteSparse) through `russell_sparse`, METIS ordering (`umfpack`; cargo
+    /// feature `umfpack`).
+    Umfpack,
+    /// UMFPACK with its default ordering, AMD on the symmetric strategy (`umfpack-amd`;
+    /// cargo feature `umfpack`).
+    UmfpackAmd,
+}
+
+impl SolverKind {
+    /// Every known kind, in the order messages list them.
+    pub const ALL: [SolverKind; 5] = [
+        Self::Faer,
+        Self::FaerAmd,
+        Self::FaerMetis,
+        Self::Umfpack,
+        Self::UmfpackAmd,
+    ];
+
+    /// The name `FromStr` and `Display` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Faer => "faer",
+            Self::FaerAmd => "faer-amd",
+            Self::FaerMetis => "faer-metis",
+            Self::Umfpack => "umfpack",
+            Self::UmfpackAmd => "umfpack-amd",
+        }
+    }
+
+    /// The cargo feature a kind needs, if any.
+    pub fn feature(self) -> Option<&'static str> {
+        match self {
+            Self::Faer | Self::FaerAmd | Self::FaerMetis => None,
+            Self::Umfpack | Self::UmfpackAmd => Some("umfpack"),
+        }
+    }
+
+    /// Whether this build includes the kind.
+    pub fn is_available(self) -> bool {
+        match self.feature() {
+            None => true,
+            Some(_) => cfg!(feature = "umfpack"),
+        }
+    }
+
+    /// The kinds this build includes.
+    pub fn available() -> Vec<SolverKind> {
+        Self::ALL.into_iter().filter(|k| k.is_available()).collect()
+    }
+
+    fn faer_ordering(self) -> Option<FaerOrdering> {
+        match self {
+            Self::Faer => Some(FaerOrdering::Colamd),
+            Self::FaerAmd => Some(FaerOrdering::Amd),
+            Self::FaerMetis => Some(FaerOrdering::Metis),
+            Self::Umfpack | Self::UmfpackAmd => None,
+        }
+    }
+}
+
+impl fmt::Display for SolverKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for SolverKind {
+    type Err = SolveError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| SolveError::UnknownSolver {
+                name: s.to_string(),
+                known: Self::ALL
+                    .iter()
+                    .map(|k| match k.feature() {
+                        Some(f) if !k.is_available() => format!("{k} (needs feature {f})"),
+                        _ => k.to_string(),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+}
+
+/// What a backend tells about its factorization.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FactorStats {
+    /// Dimension.
+    pub n: usize,
+    /// Stored entries of A.
+    pub nnz: usize,
+    /// nnz(L + U) (counting the diagonal once), where the backend exposes it.
+    pub fill: Option<usize>,
+    /// True when `fill` is the symbolic upper bound rather than the count of the last
+    /// factorization (faer allocates inside the bound of chol(AᵀA)).
+    pub fill_is_bound: bool,
+}
+
+enum Inner {
+    Faer(LuSolver),
+    #[cfg(feature = "umfpack")]
+    Umfpack(super::umfpack::UmfpackSolver),
+}
+
+/// A direct solver of one of the [`SolverKind`]s, bound to one sparsity pattern: symbolic
+/// analysis in [`SolverBackend::new`], numeric factorization per step in
+/// [`SolverBackend::factor`], solves in [`SolverBackend::solve_in_place`].
+pub struct SolverBackend {
+    kind: SolverKind,
+    inner: Inner,
+}
+
+impl SolverBackend {
+    /// Symbolic analysis of `structure` for `kind`.
+    pub fn new(
+        kind: SolverKind,
+        structure: SymbolicSparseColMat<usize>,
+    ) -> Result<Self, SolveError> {
+        if let Some(o) = kind.faer_ordering() {
+            return Ok(Self {
+                kind,
+                inner: Inner::Faer(LuSolver::with_ordering(structure, o)?),
+            });
+        }
+        #[cfg(feature = "umfpack")]
+        {
+            let metis = kind == SolverKind::Umfpack;
+            Ok(Self {
+                kind,
+                inner: Inner::Umfpack(super::umfpack::UmfpackSolver::new(structure, metis)?),
+            })
+        }
+        #[cfg(not(feature = "umfpack"))]
+        {
+            drop(structure);
+            Err(SolveError::Unavailable {
+                kind,
+                feature: kind.feature().unwrap_or("umfpack"),
+            })
+        }
+    }
+
+    /// The kind of this backend.
+    pub fn kind(&self) -> SolverKind {
+        self.kind
+    }
+
+    /// Numeric factorization of the matrix with these values (in the order of the bound
+    /// pattern's entries).
+    pub fn factor(&mut self, values: &[f64]) -> Result<(), SolveError> {
+        match &mut self.inner {
+            Inner::Faer(s) => s.factor(values),
+            #[cfg(feature = "umfpack")]
+            Inner::Umfpack(s) => s.factor(values),
+        }
+    }
+
+    /// Solves in place for the `ncols` columns of `rhs` (n × ncols, column major).
+    pub fn solve_in_place(&mut self, rhs: &mut [f64], ncols: usize) -> Result<(), SolveError> {
+        match &mut self.inner {
+            Inner::Faer(s) => s.solve_in_place(rhs, ncols),
+            #[cfg(feature = "umfpack")]
+            Inner::Umfpack(s) => s.solve_in_place(rhs, ncols),
+        }
+    }
+
+    /// The pattern this backend is bound to.
+    pub fn structure(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        match &self.inner {
+            Inner::Faer(s) => s.structure(),
+            #[cfg(feature = "umfpack")]
+            Inner::Umfpack(s) => s.structure(),
+        }
+    }
+
+    /// Dimension of the matrix.
+    pub fn dimension(&self) -> usize {
+        self.structure().nrows()
+    }
+
+    /// Sizes of the matrix and (where exposed) of its factors.
+    pub fn stats(&self) -> FactorStats {
+        let s = self.structure();
+        let (n, nnz) = (s.nrows(), s.compute_nnz());
+        match &self.inner {
+            Inner::Faer(lu) => FactorStats {
+                n,
+                nnz,
+                fill: Some(lu.fill_bound()),
+                fill_is_bound: true,
+            },
+            #[cfg(feature = "umfpack")]
+            Inner::Umfpack(_) => FactorStats {
+                n,
+                nnz,
+                fill: None,
+                fill_is_bound: false,
+            },
+        }
+    }
+}

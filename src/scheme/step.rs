@@ -6,7 +6,7 @@ use crate::assembly::scalar::DegenerateElement;
 use crate::assembly::step::{field, step_element, ElementOutput, KernelParams, StepLayout, FIELDS};
 use crate::fe::geometry::{ReferenceElement, Vec3};
 use crate::mesh::Surface;
-use crate::solve::{LuSolver, SolveError};
+use crate::solve::{ReuseStats, ReusingSolver, SolveError, SolverConfig};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -85,7 +85,7 @@ pub struct Stepper {
     pub pattern: Pattern,
     /// Local → global unknowns, `layout.local_dofs()` per element.
     pub dofs: Vec<u32>,
-    lu: LuSolver,
+    solver: ReusingSolver,
     elem_mat: Vec<f64>,
     elem_rhs: Vec<f64>,
     elem_rhs_l: Vec<f64>,
@@ -98,8 +98,19 @@ pub struct Stepper {
 }
 
 impl Stepper {
-    /// Builds pattern, scatter map, symbolic factorization and buffers for this surface.
+    /// Builds pattern, scatter map, symbolic factorization and buffers for this surface, with
+    /// the default solver (faer LU, a fresh factorization every step).
     pub fn new(surface: &Surface, params: StepParams) -> Result<Self, SolveError> {
+        Self::with_solver(surface, params, SolverConfig::default())
+    }
+
+    /// As [`Stepper::new`], with the linear solver of `solver` (backend, and whether the
+    /// factorization is reused as a GMRES preconditioner across steps).
+    pub fn with_solver(
+        surface: &Surface,
+        params: StepParams,
+        solver: SolverConfig,
+    ) -> Result<Self, SolveError> {
         let re = ReferenceElement::new(surface.order());
         let layout = StepLayout::new(&re);
         let pattern = layout.pattern(surface);
@@ -110,7 +121,7 @@ impl Stepper {
                 dofs.push(layout.global_dof(surface, e, d) as u32);
             }
         }
-        let lu = LuSolver::new(pattern.symbolic())?;
+        let solver = ReusingSolver::new(pattern.symbolic(), solver)?;
         let ne = surface.n_cells();
         Ok(Self {
             elem_mat: vec![0.0; ne * layout.len()],
@@ -122,7 +133,7 @@ impl Stepper {
             layout,
             pattern,
             dofs,
-            lu,
+            solver,
             params,
         })
     }
@@ -130,6 +141,16 @@ impl Stepper {
     /// Number of unknowns.
     pub fn n_unknowns(&self) -> usize {
         self.pattern.n
+    }
+
+    /// The linear solver (its backend, counters and reuse options).
+    pub fn solver(&self) -> &ReusingSolver {
+        &self.solver
+    }
+
+    /// Factorizations, reuses and GMRES iterations so far.
+    pub fn solver_stats(&self) -> ReuseStats {
+        self.solver.stats()
     }
 
     /// Assembles A^n, r^n and b_λ on the current surface (CPU twin, rayon over elements).
@@ -208,7 +229,8 @@ impl Stepper {
         let t0 = Instant::now();
         self.assemble(surface, state)?;
         let t1 = Instant::now();
-        self.lu.factor(&self.values)?;
+        // With reuse on, this keeps the last LU unless a refactorization is due.
+        self.solver.factor(&self.values)?;
         let t2 = Instant::now();
         let n = self.pattern.n;
         let p = self.params;
@@ -217,9 +239,9 @@ impl Stepper {
         // Two single-column solves rather than one with two columns: the λ = 0 solution is
         // then bit-identical whether or not the constraint is on (blocked solves round
         // differently), which makes runs with a guarded λ exactly the unconstrained ones.
-        self.lu.solve_in_place(&mut self.rhs[..n], 1)?;
+        self.solver.solve_in_place(&mut self.rhs[..n], 1)?;
         if p.volume_constraint {
-            self.lu.solve_in_place(&mut self.rhs[n..2 * n], 1)?;
+            self.solver.solve_in_place(&mut self.rhs[n..2 * n], 1)?;
         }
         let t3 = Instant::now();
         let dotw = |x: &[f64]| -> f64 { w.iter().zip(x).map(|(a, b)| a * b).sum() };

@@ -258,6 +258,12 @@ struct RunArgs {
     /// retried with τ/2; τ grows again (×1.5, up to --tau) after 10 accepted steps.
     #[arg(long)]
     adaptive: bool,
+    /// Linear solver: faer (default), faer-amd, faer-metis, umfpack, umfpack-amd.
+    #[arg(long)]
+    solver: Option<String>,
+    /// Reuse the last LU as GMRES preconditioner across steps: on or off (default).
+    #[arg(long)]
+    reuse_lu: Option<OnOff>,
     /// Stability guard: stop if ΔA exceeds this (default 0.2).
     #[arg(long)]
     max_d_area: Option<f64>,
@@ -299,6 +305,8 @@ impl RunArgs {
             }),
             redistribute: self.redistribute,
             adaptive: self.adaptive.then_some(true),
+            solver: self.solver.clone(),
+            reuse_lu: self.reuse_lu.map(|v| matches!(v, OnOff::On)),
             max_d_area: self.max_d_area,
             max_d_volume: self.max_d_volume,
             max_q_s: self.max_q_s,

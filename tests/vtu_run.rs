@@ -45,8 +45,16 @@ print(repr(float(area)))
 
 #[test]
 fn vtu_area_read_back_by_meshio() {
-    if Command::new("python3").args(["-c", "import meshio, numpy"]).status().map(|s| !s.success()).unwrap_or(true) {
-        assert!(std::env::var("CI").as_deref() != Ok("true"), "meshio/numpy missing: run .ci/setup (pip install meshio)");
+    if Command::new("python3")
+        .args(["-c", "import meshio, numpy"])
+        .status()
+        .map(|s| !s.success())
+        .unwrap_or(true)
+    {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "meshio/numpy missing: run .ci/setup (pip install meshio)"
+        );
         eprintln!("WARNING: meshio not importable; skipping the independent VTU read-back");
         return;
     }
@@ -54,7 +62,14 @@ fn vtu_area_read_back_by_meshio() {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("r");
         let st = Command::new(env!("CARGO_BIN_EXE_fds-gpu"))
-            .args(["--scenario", "perturbed-sphere", "--mesh", "perturbed-sphere:2", "--order", &k.to_string()])
+            .args([
+                "--scenario",
+                "perturbed-sphere",
+                "--mesh",
+                "perturbed-sphere:2",
+                "--order",
+                &k.to_string(),
+            ])
             .args(["--steps", "2", "--output-every", "1", "--quiet", "--out"])
             .arg(&dir)
             .status()
@@ -66,7 +81,11 @@ fn vtu_area_read_back_by_meshio() {
             .arg(k.to_string())
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let area_file: f64 = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
         let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
         let last = csv.lines().last().unwrap();

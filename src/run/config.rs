@@ -53,6 +53,10 @@ pub struct RunOptions {
     pub redistribute: Option<usize>,
     /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
     pub adaptive: Option<bool>,
+    /// Linear solver backend (faer, faer-amd, faer-metis, umfpack, umfpack-amd).
+    pub solver: Option<String>,
+    /// Reuse the last LU as a GMRES preconditioner (refactor when iterations grow).
+    pub reuse_lu: Option<bool>,
 }
 
 /// Errors of the configuration.
@@ -130,6 +134,19 @@ pub struct RunConfig {
     /// Adaptive τ.
     #[serde(default)]
     pub adaptive: bool,
+    /// Solver backend name.
+    #[serde(default = "default_solver")]
+    pub solver: String,
+    /// LU reuse with GMRES.
+    #[serde(default)]
+    pub reuse_lu: bool,
+}
+
+/// The default backend: the fastest measured here (README, `cargo bench --bench solve`).
+pub const DEFAULT_SOLVER: &str = "faer";
+
+fn default_solver() -> String {
+    DEFAULT_SOLVER.to_string()
 }
 
 impl RunOptions {
@@ -171,7 +188,9 @@ impl RunOptions {
             vtu,
             lift,
             redistribute,
-            adaptive
+            adaptive,
+            solver,
+            reuse_lu
         )
     }
 
@@ -268,6 +287,17 @@ impl RunOptions {
             lift: self.lift.unwrap_or(d.lift),
             redistribute: self.redistribute.unwrap_or(0),
             adaptive: self.adaptive.unwrap_or(false),
+            solver: {
+                let name = self.solver.clone().unwrap_or_else(default_solver);
+                name.parse::<crate::solve::SolverKind>()
+                    .map_err(|e| ConfigError::Invalid {
+                        name: "solver",
+                        value: name.clone(),
+                        why: e.to_string(),
+                    })?;
+                name
+            },
+            reuse_lu: self.reuse_lu.unwrap_or(false),
         })
     }
 }

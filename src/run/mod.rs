@@ -58,6 +58,18 @@ pub enum RunError {
     },
 }
 
+/// The solver configuration of a resolved run configuration.
+pub fn solver_config(config: &RunConfig) -> Result<crate::solve::SolverConfig, RunError> {
+    let kind = config
+        .solver
+        .parse::<crate::solve::SolverKind>()
+        .map_err(|e| StepError::Solve(e))?;
+    Ok(crate::solve::SolverConfig {
+        kind,
+        reuse: config.reuse_lu.then(crate::solve::ReuseOptions::default),
+    })
+}
+
 /// Wall-time split of a run.
 #[derive(Clone, Copy, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Seconds {
@@ -179,6 +191,8 @@ pub struct Summary {
     pub precision: String,
     /// Linear solver.
     pub solver: String,
+    /// Numeric factorizations done (fewer than steps with LU reuse).
+    pub factorizations: usize,
     /// Killing residuals r₀…r₃ at the final state (killing scene only).
     pub killing_residuals: Option<crate::scheme::killing::KillingResiduals>,
     /// Spread (max − min) of ω over the last quarter of the run.
@@ -261,7 +275,8 @@ impl Run {
             ..Default::default()
         };
         state.lambda = 0.0;
-        let stepper = Stepper::new(&surface, params).map_err(StepError::from)?;
+        let stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
+            .map_err(StepError::from)?;
         let diag0 =
             diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
         let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
@@ -329,7 +344,8 @@ impl Run {
             volume_constraint: config.volume_constraint,
         };
         let re_el = ReferenceElement::new(config.order);
-        let stepper = Stepper::new(&surface, params).map_err(StepError::from)?;
+        let stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
+            .map_err(StepError::from)?;
         let diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
             .map_err(StepError::from)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -676,7 +692,16 @@ impl Run {
             backend: "cpu".into(),
             adapter: "cpu".into(),
             precision: "f64".into(),
-            solver: "faer-lu".into(),
+            solver: format!(
+                "{}{}",
+                self.config.solver,
+                if self.config.reuse_lu {
+                    " + GMRES reuse of the last LU"
+                } else {
+                    ""
+                }
+            ),
+            factorizations: self.stepper.solver_stats().factorizations,
             killing_residuals: None,
             omega_spread_last_quarter: 0.0,
             status,

@@ -1,0 +1,145 @@
+// Element matrices and loads of the time step (SPEC §5); GPU twin of
+// `fds_gpu::assembly::step::step_element`, same local entry layout (StepLayout).
+//
+// One invocation per (element, work item). Items of an element, in this order:
+//   NL·NL node pairs (a, b)            → the 24 pair entries of (a, b)
+//   NL·NP (velocity a, pressure c)     → the 6 pressure entries of (a, c)
+//   NL load items a                    → rhs and b_λ rows of node a (item a = 0 also
+//                                        zeroes the pressure rows and writes the status)
+// Each item sums over the quadrature points in the CPU twin's order, reading the geometry
+// records written by geometry.wgsl; there is no reduction across invocations.
+
+@group(0) @binding(0) var<uniform> params: StepParams;
+@group(0) @binding(1) var<uniform> chunk: Chunk;
+@group(0) @binding(2) var<storage, read> tables: array<REAL>;
+@group(0) @binding(3) var<storage, read> geometry: array<REAL>;
+// LOCAL_ENTRIES per element (this chunk's range of the matrix buffer)
+@group(0) @binding(4) var<storage, read_write> element_matrix: array<REAL>;
+// LOCAL_DOFS per element: load for λ = 0
+@group(0) @binding(5) var<storage, read_write> element_rhs: array<REAL>;
+// LOCAL_DOFS per element: b_λ = (−τ(ν, φ), 0, 0, 0)
+@group(0) @binding(6) var<storage, read_write> element_rhs_lambda: array<REAL>;
+// one word per element: 0 = fine, 1 = degenerate (√g not positive and finite somewhere)
+@group(0) @binding(7) var<storage, read_write> element_status: array<u32>;
+
+fn geo3(at: u32) -> vec3<REAL> {
+    return vec3<REAL>(geometry[at], geometry[at + 1u], geometry[at + 2u]);
+}
+
+fn node_pair(el: u32, a: u32, b: u32) {
+    var acc: array<REAL, 24>;
+    let tau = params.tau;
+    let visc = params.visc;
+    let bend = params.bend;
+    for (var q = 0u; q < NQ; q++) {
+        let rec = (el * NQ + q) * GEO_STRIDE;
+        let da = geometry[rec + GEO_DA];
+        let pa = tables[TAB_VALUES + q * NL + a] * da;
+        let phib = tables[TAB_VALUES + q * NL + b];
+        let ga = geo3(rec + GEO_GRADS + 3u * a);
+        let gb = geo3(rec + GEO_GRADS + 3u * b);
+        let nu = geo3(rec + GEO_NORMAL);
+        let beta = geometry[rec + GEO_BETA];
+        let m = pa * phib;
+        let s = dot3(ga, gb) * da;
+        var conv: REAL = 0.0;
+        if params.convection != 0u {
+            conv = pa * dot3(gb, geo3(rec + GEO_V));
+        }
+        for (var i = 0u; i < 3u; i++) {
+            for (var j = 0u; j < 3u; j++) {
+                var val = visc * (geometry[rec + GEO_P + 3u * i + j] * s + gb[i] * ga[j] * da);
+                if i == j {
+                    val += m + tau * conv;
+                }
+                acc[i * 4u + j] += val;
+            }
+            let bi = rec + GEO_B + 3u * i;
+            let bgi = geometry[bi] * gb[0] + geometry[bi + 1u] * gb[1] + geometry[bi + 2u] * gb[2];
+            // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
+            acc[i * 4u + 3u] -= bend * (nu[i] * s - pa * bgi - beta * m * nu[i]);
+            // (N): (Y·ν, h) − τ(u·ν, h).
+            acc[12u + i] -= tau * m * nu[i];
+            acc[15u + i] += m * nu[i];
+            // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i).
+            acc[18u + 2u * i] += m * nu[i];
+            acc[19u + 2u * i] += s;
+        }
+    }
+    let out = el * LOCAL_ENTRIES + (a * NL + b) * PAIR_ENTRIES;
+    for (var l = 0u; l < PAIR_ENTRIES; l++) {
+        element_matrix[out + l] = acc[l];
+    }
+}
+
+fn pressure_pair(el: u32, a: u32, c: u32) {
+    var acc: array<REAL, 6>;
+    let tau = params.tau;
+    for (var q = 0u; q < NQ; q++) {
+        let rec = (el * NQ + q) * GEO_STRIDE;
+        let psi = tables[TAB_PRESSURE + q * NP + c] * geometry[rec + GEO_DA];
+        let ga = geo3(rec + GEO_GRADS + 3u * a);
+        for (var i = 0u; i < 3u; i++) {
+            acc[i] -= tau * psi * ga[i];
+            acc[3u + i] += psi * ga[i];
+        }
+    }
+    let out = el * LOCAL_ENTRIES + PAIR_BASE + (a * NP + c) * PRESSURE_ENTRIES;
+    for (var l = 0u; l < PRESSURE_ENTRIES; l++) {
+        element_matrix[out + l] = acc[l];
+    }
+}
+
+fn node_loads(el: u32, a: u32) {
+    var r: array<REAL, 7>;
+    var rl: array<REAL, 7>;
+    let tau = params.tau;
+    var degenerate = 0u;
+    for (var q = 0u; q < NQ; q++) {
+        let rec = (el * NQ + q) * GEO_STRIDE;
+        if !(geometry[rec + GEO_SQRT_G] > 0.0) {
+            degenerate = 1u;
+        }
+        let da = geometry[rec + GEO_DA];
+        let pa = tables[TAB_VALUES + q * NL + a] * da;
+        let uq = geo3(rec + GEO_U);
+        let nu = geo3(rec + GEO_NORMAL);
+        let ga = geo3(rec + GEO_GRADS + 3u * a);
+        for (var i = 0u; i < 3u; i++) {
+            r[i] += pa * uq[i];
+            rl[i] -= tau * pa * nu[i];
+            // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i) = −(∇_S φ_a)_i on the discrete surface.
+            r[4u + i] -= ga[i] * da;
+        }
+    }
+    let out = el * LOCAL_DOFS + FIELDS * a;
+    for (var f = 0u; f < FIELDS; f++) {
+        element_rhs[out + f] = r[f];
+        element_rhs_lambda[out + f] = rl[f];
+    }
+    if a == 0u {
+        let pout = el * LOCAL_DOFS + FIELDS * NL;
+        for (var c = 0u; c < NP; c++) {
+            element_rhs[pout + c] = 0.0;
+            element_rhs_lambda[pout + c] = 0.0;
+        }
+        element_status[el] = degenerate;
+    }
+}
+
+@compute @workgroup_size(ELEMENT_WORKGROUP_SIZE)
+fn element_step_main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let el = gid.x / ITEMS_PER_ELEMENT;
+    if el >= chunk.n_elements {
+        return;
+    }
+    let item = gid.x % ITEMS_PER_ELEMENT;
+    if item < NL * NL {
+        node_pair(el, item / NL, item % NL);
+    } else if item < NL * NL + NL * NP {
+        let m = item - NL * NL;
+        pressure_pair(el, m / NP, m % NP);
+    } else {
+        node_loads(el, item - NL * NL - NL * NP);
+    }
+}

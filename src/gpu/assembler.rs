@@ -1,0 +1,658 @@
+//! The GPU twin of `Stepper::assemble`'s element loop: geometry and element kernels over all
+//! elements, one readback per step.
+//!
+//! Buffers and bind groups are created once. Elements are processed in chunks of at most
+//! `chunk_capacity` elements so that every binding stays within the adapter's
+//! `max_storage_buffer_binding_size` (128 MiB on lavapipe, where one k = 3 f64 element
+//! produces 22 KiB of matrix entries); all chunks go into one command buffer. The per-chunk
+//! bind groups address their range of the full-size output buffers, and the four output
+//! buffers are copied into one readback buffer laid out `[matrix | rhs | rhs_λ | status]`.
+
+use super::context::{lock, ErrorSink, GpuContext};
+use super::layout::{
+    self, geo, ChunkInfo, StepParamsF32, StepParamsF64, ELEMENT_WORKGROUP_SIZE,
+    GEOMETRY_WORKGROUP_SIZE,
+};
+use super::shaders::{self, ElementSizes, Kernel};
+use super::{GpuError, Precision};
+use crate::assembly::scalar::DegenerateElement;
+use crate::assembly::step::{KernelParams, StepLayout};
+use crate::fe::geometry::{ReferenceElement, Vec3};
+use crate::mesh::Surface;
+use std::sync::{Arc, Mutex};
+use wgpu::util::DeviceExt;
+
+/// Chunk capacities are multiples of this, so every chunk's byte offset into an output
+/// buffer is a multiple of 1024 (≥ any `min_storage_buffer_offset_alignment` in practice;
+/// checked against the device limit).
+const CHUNK_QUANTUM: usize = 256;
+
+struct ChunkBindings {
+    info: ChunkInfo,
+    geometry: wgpu::BindGroup,
+    element: wgpu::BindGroup,
+}
+
+type MapSlot = Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>;
+
+/// GPU evaluation of the time-step element matrices and loads (the twin of
+/// `fds_gpu::assembly::step::step_element` over all elements).
+///
+/// Build once per run; call [`GpuAssembler::assemble`] every step, then read
+/// [`element_matrix`](GpuAssembler::element_matrix), [`element_rhs`](GpuAssembler::element_rhs)
+/// and [`element_rhs_lambda`](GpuAssembler::element_rhs_lambda): the same lengths and
+/// layout as the CPU path's element arrays (`n_elements × StepLayout::len()` and
+/// `n_elements × StepLayout::local_dofs()`), ready for `Pattern::scatter` and the dof map.
+pub struct GpuAssembler {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    sink: Arc<Mutex<ErrorSink>>,
+    adapter_name: String,
+    precision: Precision,
+    sizes: ElementSizes,
+    n_elements: usize,
+    n_nodes: usize,
+    lm: usize,
+    ld: usize,
+    chunk_capacity: usize,
+    geometry_pipeline: wgpu::ComputePipeline,
+    element_pipeline: wgpu::ComputePipeline,
+    chunks: Vec<ChunkBindings>,
+    nodes: wgpu::Buffer,
+    velocity: wgpu::Buffer,
+    relative_velocity: wgpu::Buffer,
+    params: wgpu::Buffer,
+    outputs: [wgpu::Buffer; 4],
+    readback: wgpu::Buffer,
+    upload_f32: Vec<f32>,
+    elem_mat: Vec<f64>,
+    elem_rhs: Vec<f64>,
+    elem_rhs_l: Vec<f64>,
+    status: Vec<u32>,
+    map_slot: MapSlot,
+}
+
+fn storage(
+    device: &wgpu::Device,
+    label: &str,
+    size: u64,
+    extra: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(4),
+        usage: wgpu::BufferUsages::STORAGE | extra,
+        mapped_at_creation: false,
+    })
+}
+
+fn f64_to_bytes(values: &[f64], precision: Precision) -> Vec<u8> {
+    match precision {
+        Precision::F64 => bytemuck::cast_slice(values).to_vec(),
+        Precision::F32 => {
+            let v: Vec<f32> = values.iter().map(|&x| x as f32).collect();
+            bytemuck::cast_slice(&v).to_vec()
+        }
+    }
+}
+
+/// Copies REALs from mapped bytes into f64 host values.
+fn read_reals(bytes: &[u8], precision: Precision, out: &mut [f64]) {
+    match precision {
+        Precision::F64 => match bytemuck::try_cast_slice::<u8, f64>(bytes) {
+            Ok(v) => out.copy_from_slice(v),
+            Err(_) => {
+                for (o, c) in out.iter_mut().zip(bytes.chunks_exact(8)) {
+                    *o = f64::from_ne_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]);
+                }
+            }
+        },
+        Precision::F32 => {
+            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+                *o = f64::from(f32::from_ne_bytes([c[0], c[1], c[2], c[3]]));
+            }
+        }
+    }
+}
+
+fn binding(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: buffer.as_entire_binding(),
+    }
+}
+
+fn range_binding(
+    binding: u32,
+    buffer: &wgpu::Buffer,
+    offset: u64,
+    size: u64,
+) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer,
+            offset,
+            size: wgpu::BufferSize::new(size.max(4)),
+        }),
+    }
+}
+
+impl GpuAssembler {
+    /// Builds pipelines, buffers and bind groups for a mesh.
+    ///
+    /// - `re`: the reference element (the same one the CPU twin uses: its basis and
+    ///   quadrature tables are uploaded once);
+    /// - `cells`: cell → P_k node indices, `re.n_nodes()` per cell in VTK order
+    ///   (`surface.velocity.cells`);
+    /// - `n_nodes`: number of P_k nodes (length of X, u, v in [`assemble`](Self::assemble));
+    /// - `precision`: f64 needs [`GpuContext::has_f64`].
+    pub fn new(
+        ctx: &GpuContext,
+        re: &ReferenceElement,
+        cells: &[usize],
+        n_nodes: usize,
+        precision: Precision,
+    ) -> Result<Self, GpuError> {
+        Self::with_chunk_limit(ctx, re, cells, n_nodes, precision, usize::MAX)
+    }
+
+    /// [`GpuAssembler::new`] with at most `max_chunk` elements per chunk (rounded down to
+    /// a multiple of 256, at least 256), for testing the chunked path on small meshes.
+    pub fn with_chunk_limit(
+        ctx: &GpuContext,
+        re: &ReferenceElement,
+        cells: &[usize],
+        n_nodes: usize,
+        precision: Precision,
+        max_chunk: usize,
+    ) -> Result<Self, GpuError> {
+        if !(1..=3).contains(&re.order) {
+            return Err(GpuError::Order(re.order));
+        }
+        if precision == Precision::F64 && !ctx.has_f64() {
+            return Err(GpuError::NoF64 {
+                adapter: ctx.adapter_name().to_string(),
+            });
+        }
+        let sizes = ElementSizes::of(re);
+        let step_layout = StepLayout::new(re);
+        let (lm, ld) = (step_layout.len(), step_layout.local_dofs());
+        let nl = sizes.nl;
+        if !cells.len().is_multiple_of(nl) {
+            return Err(GpuError::InputLength {
+                what: "cells",
+                expected: cells.len().div_ceil(nl) * nl,
+                got: cells.len(),
+            });
+        }
+        let n_elements = cells.len() / nl;
+        if let Some(&bad) = cells.iter().find(|&&g| g >= n_nodes) {
+            return Err(GpuError::InputLength {
+                what: "node index in cells",
+                expected: n_nodes,
+                got: bad + 1,
+            });
+        }
+        let device = ctx.device().clone();
+        let queue = ctx.queue().clone();
+        let limits = device.limits();
+        let s = precision.size();
+        let stride = geo::stride(nl);
+        let items = layout::items_per_element(sizes);
+
+        // Chunk capacity from the binding limit and the dispatch limit.
+        let max_bind = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let per_element = (lm * s).max(sizes.nq * stride * s).max(ld * s) as u64;
+        let max_groups = limits.max_compute_workgroups_per_dimension as usize;
+        let by_bind = (max_bind / per_element) as usize;
+        let by_dispatch = (max_groups * ELEMENT_WORKGROUP_SIZE as usize / items)
+            .min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
+        let mut capacity = by_bind.min(by_dispatch) / CHUNK_QUANTUM * CHUNK_QUANTUM;
+        capacity = capacity.min((max_chunk / CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
+        if capacity == 0 {
+            return Err(GpuError::TooLarge {
+                what: "one chunk of element output",
+                bytes: per_element * CHUNK_QUANTUM as u64,
+                limit: max_bind,
+            });
+        }
+        capacity = capacity.min(n_elements.div_ceil(CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
+        let align = u64::from(limits.min_storage_buffer_offset_alignment);
+        if !(capacity as u64 * 4).is_multiple_of(align) {
+            return Err(GpuError::Wgpu(format!(
+                "chunk offsets are not multiples of min_storage_buffer_offset_alignment = {align}"
+            )));
+        }
+
+        let mat_bytes = (n_elements * lm * s) as u64;
+        let rhs_bytes = (n_elements * ld * s) as u64;
+        let status_bytes = (n_elements * 4) as u64;
+        let readback_bytes = mat_bytes + 2 * rhs_bytes + status_bytes;
+        for (what, bytes) in [
+            ("element matrix buffer", mat_bytes),
+            ("readback buffer", readback_bytes),
+        ] {
+            if bytes > limits.max_buffer_size {
+                return Err(GpuError::TooLarge {
+                    what,
+                    bytes,
+                    limit: limits.max_buffer_size,
+                });
+            }
+        }
+        let node_bytes = (3 * n_nodes * s) as u64;
+        if node_bytes > max_bind {
+            return Err(GpuError::TooLarge {
+                what: "node buffer",
+                bytes: node_bytes,
+                limit: max_bind,
+            });
+        }
+
+        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+
+        let mut pipelines = Vec::with_capacity(2);
+        for kernel in Kernel::ALL {
+            let source = shaders::compose(kernel, precision, sizes);
+            shaders::validate(&source).map_err(|message| GpuError::Shader {
+                kernel: kernel.file_name(),
+                message,
+            })?;
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(kernel.file_name()),
+                source: wgpu::ShaderSource::Wgsl(source.text.into()),
+            });
+            pipelines.push(
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(kernel.entry_point()),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some(kernel.entry_point()),
+                    compilation_options: Default::default(),
+                    cache: None,
+                }),
+            );
+        }
+        let element_pipeline = pipelines
+            .pop()
+            .ok_or(GpuError::Wgpu("no pipeline".into()))?;
+        let geometry_pipeline = pipelines
+            .pop()
+            .ok_or(GpuError::Wgpu("no pipeline".into()))?;
+
+        let cells_u32: Vec<u32> = cells.iter().map(|&g| g as u32).collect();
+        let cells_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("cells"),
+            contents: bytemuck::cast_slice(&cells_u32),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let tables = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("reference tables"),
+            contents: &f64_to_bytes(&layout::reference_tables(re), precision),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
+        let dst = wgpu::BufferUsages::COPY_DST;
+        let nodes = storage(&device, "X^n", node_bytes, dst);
+        let velocity = storage(&device, "u^n", node_bytes, dst);
+        let relative_velocity = storage(&device, "v^n", node_bytes, dst);
+        let params_size = match precision {
+            Precision::F64 => std::mem::size_of::<StepParamsF64>(),
+            Precision::F32 => std::mem::size_of::<StepParamsF32>(),
+        } as u64;
+        let params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("step params"),
+            size: params_size,
+            usage: wgpu::BufferUsages::UNIFORM | dst,
+            mapped_at_creation: false,
+        });
+        let geometry_buf = storage(
+            &device,
+            "geometry records",
+            (capacity * sizes.nq * stride * s) as u64,
+            wgpu::BufferUsages::empty(),
+        );
+        let src = wgpu::BufferUsages::COPY_SRC;
+        let outputs = [
+            storage(&device, "element matrices", mat_bytes, src),
+            storage(&device, "element rhs", rhs_bytes, src),
+            storage(&device, "element rhs lambda", rhs_bytes, src),
+            storage(&device, "element status", status_bytes, src),
+        ];
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: readback_bytes.max(4),
+            usage: wgpu::BufferUsages::MAP_READ | dst,
+            mapped_at_creation: false,
+        });
+
+        let geometry_layout = geometry_pipeline.get_bind_group_layout(0);
+        let element_layout = element_pipeline.get_bind_group_layout(0);
+        let mut chunks = Vec::new();
+        let mut base = 0;
+        while base < n_elements {
+            let n = capacity.min(n_elements - base);
+            let info = ChunkInfo {
+                element_base: base as u32,
+                n_elements: n as u32,
+                _pad0: 0,
+                _pad1: 0,
+            };
+            let info_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("chunk"),
+                contents: bytemuck::bytes_of(&info),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let geometry = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("geometry chunk"),
+                layout: &geometry_layout,
+                entries: &[
+                    binding(0, &info_buf),
+                    binding(1, &cells_buf),
+                    binding(2, &nodes),
+                    binding(3, &velocity),
+                    binding(4, &relative_velocity),
+                    binding(5, &tables),
+                    binding(6, &geometry_buf),
+                ],
+            });
+            let (b, n64) = (base as u64, n as u64);
+            let (lm64, ld64, s64) = (lm as u64, ld as u64, s as u64);
+            let element = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("element chunk"),
+                layout: &element_layout,
+                entries: &[
+                    binding(0, &params),
+                    binding(1, &info_buf),
+                    binding(2, &tables),
+                    binding(3, &geometry_buf),
+                    range_binding(4, &outputs[0], b * lm64 * s64, n64 * lm64 * s64),
+                    range_binding(5, &outputs[1], b * ld64 * s64, n64 * ld64 * s64),
+                    range_binding(6, &outputs[2], b * ld64 * s64, n64 * ld64 * s64),
+                    range_binding(7, &outputs[3], b * 4, n64 * 4),
+                ],
+            });
+            chunks.push(ChunkBindings {
+                info,
+                geometry,
+                element,
+            });
+            base += n;
+        }
+
+        if let Some(e) = pollster::block_on(validation.pop()) {
+            return Err(GpuError::Wgpu(e.to_string()));
+        }
+        if let Some(e) = pollster::block_on(oom.pop()) {
+            return Err(GpuError::Wgpu(e.to_string()));
+        }
+
+        Ok(Self {
+            device,
+            queue,
+            sink: ctx.sink(),
+            adapter_name: ctx.adapter_name().to_string(),
+            precision,
+            sizes,
+            n_elements,
+            n_nodes,
+            lm,
+            ld,
+            chunk_capacity: capacity,
+            geometry_pipeline,
+            element_pipeline,
+            chunks,
+            nodes,
+            velocity,
+            relative_velocity,
+            params,
+            outputs,
+            readback,
+            upload_f32: match precision {
+                Precision::F64 => Vec::new(),
+                Precision::F32 => vec![0.0; 3 * n_nodes],
+            },
+            elem_mat: vec![0.0; n_elements * lm],
+            elem_rhs: vec![0.0; n_elements * ld],
+            elem_rhs_l: vec![0.0; n_elements * ld],
+            status: vec![0; n_elements],
+            map_slot: Arc::new(Mutex::new(None)),
+        })
+    }
+
+    /// [`GpuAssembler::new`] for a surface: its order's reference element, its P_k cells.
+    pub fn for_surface(
+        ctx: &GpuContext,
+        surface: &Surface,
+        precision: Precision,
+    ) -> Result<Self, GpuError> {
+        let re = ReferenceElement::new(surface.order());
+        Self::new(
+            ctx,
+            &re,
+            &surface.velocity.cells,
+            surface.velocity.n_nodes,
+            precision,
+        )
+    }
+
+    fn check_sink(&self) -> Result<(), GpuError> {
+        let mut g = lock(&self.sink);
+        if let Some(l) = g.lost.take() {
+            return Err(GpuError::DeviceLost(l));
+        }
+        if let Some(e) = g.error.take() {
+            return Err(GpuError::Wgpu(e));
+        }
+        Ok(())
+    }
+
+    fn upload(&mut self, which: usize, values: &[Vec3]) {
+        let buffer = match which {
+            0 => &self.nodes,
+            1 => &self.velocity,
+            _ => &self.relative_velocity,
+        };
+        match self.precision {
+            Precision::F64 => self
+                .queue
+                .write_buffer(buffer, 0, bytemuck::cast_slice(values)),
+            Precision::F32 => {
+                for (o, &x) in self.upload_f32.iter_mut().zip(values.iter().flatten()) {
+                    *o = x as f32;
+                }
+                self.queue
+                    .write_buffer(buffer, 0, bytemuck::cast_slice(&self.upload_f32));
+            }
+        }
+    }
+
+    /// Evaluates all element matrices and loads on the GPU.
+    ///
+    /// `nodes`: X^n at the P_k nodes; `u`: u^n there; `v`: v^n = u^n − Y^n/τ there (all of
+    /// length `n_nodes`). Uploads only these and the parameters; one submission, one
+    /// readback into the arrays behind the accessors. Returns
+    /// [`GpuError::Degenerate`] with the lowest inverted element, like the CPU twin.
+    pub fn assemble(
+        &mut self,
+        nodes: &[Vec3],
+        u: &[Vec3],
+        v: &[Vec3],
+        params: &KernelParams,
+    ) -> Result<(), GpuError> {
+        for (what, got) in [("nodes", nodes.len()), ("u", u.len()), ("v", v.len())] {
+            if got != self.n_nodes {
+                return Err(GpuError::InputLength {
+                    what,
+                    expected: self.n_nodes,
+                    got,
+                });
+            }
+        }
+        self.check_sink()?;
+        if self.n_elements == 0 {
+            return Ok(());
+        }
+        self.upload(0, nodes);
+        self.upload(1, u);
+        self.upload(2, v);
+        let convection = u32::from(params.convection);
+        // τ/Re and τ/Be in f64 exactly as the CPU twin forms them.
+        let (visc, bend) = (params.tau / params.re, params.tau / params.be);
+        match self.precision {
+            Precision::F64 => {
+                let p = StepParamsF64 {
+                    tau: params.tau,
+                    visc,
+                    bend,
+                    convection,
+                    _pad: 0,
+                };
+                self.queue
+                    .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));
+            }
+            Precision::F32 => {
+                let p = StepParamsF32 {
+                    tau: params.tau as f32,
+                    visc: visc as f32,
+                    bend: bend as f32,
+                    convection,
+                };
+                self.queue
+                    .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));
+            }
+        }
+
+        let items = layout::items_per_element(self.sizes) as u32;
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("element step"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("geometry + element kernels"),
+                timestamp_writes: None,
+            });
+            for c in &self.chunks {
+                let n = c.info.n_elements;
+                pass.set_pipeline(&self.geometry_pipeline);
+                pass.set_bind_group(0, &c.geometry, &[]);
+                pass.dispatch_workgroups(
+                    (n * self.sizes.nq as u32).div_ceil(GEOMETRY_WORKGROUP_SIZE),
+                    1,
+                    1,
+                );
+                pass.set_pipeline(&self.element_pipeline);
+                pass.set_bind_group(0, &c.element, &[]);
+                pass.dispatch_workgroups((n * items).div_ceil(ELEMENT_WORKGROUP_SIZE), 1, 1);
+            }
+        }
+        let mut offset = 0;
+        for b in &self.outputs {
+            encoder.copy_buffer_to_buffer(b, 0, &self.readback, offset, b.size());
+            offset += b.size();
+        }
+        self.queue.submit(Some(encoder.finish()));
+
+        *lock_slot(&self.map_slot) = None;
+        let slot = Arc::clone(&self.map_slot);
+        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
+            *lock_slot(&slot) = Some(r)
+        });
+        self.device.poll(wgpu::PollType::wait_indefinitely())?;
+        self.check_sink()?;
+        match lock_slot(&self.map_slot).take() {
+            Some(Ok(())) => {}
+            Some(Err(e)) => return Err(GpuError::Map(e.to_string())),
+            None => return Err(GpuError::Map("the map callback did not run".into())),
+        }
+        {
+            let view = self
+                .readback
+                .get_mapped_range(..)
+                .map_err(|e| GpuError::Map(e.to_string()))?;
+            let s = self.precision.size();
+            let (m, r) = (self.elem_mat.len() * s, self.elem_rhs.len() * s);
+            read_reals(&view[..m], self.precision, &mut self.elem_mat);
+            read_reals(&view[m..m + r], self.precision, &mut self.elem_rhs);
+            read_reals(
+                &view[m + r..m + 2 * r],
+                self.precision,
+                &mut self.elem_rhs_l,
+            );
+            for (o, c) in self
+                .status
+                .iter_mut()
+                .zip(view[m + 2 * r..].chunks_exact(4))
+            {
+                *o = u32::from_ne_bytes([c[0], c[1], c[2], c[3]]);
+            }
+        }
+        self.readback.unmap();
+        if let Some(element) = self.status.iter().position(|&st| st != 0) {
+            return Err(DegenerateElement { element }.into());
+        }
+        Ok(())
+    }
+
+    /// Element matrices of the last [`assemble`](Self::assemble): `n_elements ×
+    /// StepLayout::len()` entries, element-major, in `StepLayout` order.
+    pub fn element_matrix(&self) -> &[f64] {
+        &self.elem_mat
+    }
+
+    /// Element loads for λ = 0: `n_elements × StepLayout::local_dofs()` entries.
+    pub fn element_rhs(&self) -> &[f64] {
+        &self.elem_rhs
+    }
+
+    /// Element loads b_λ = (−τ(ν, φ), 0, 0, 0): same layout as [`element_rhs`](Self::element_rhs).
+    pub fn element_rhs_lambda(&self) -> &[f64] {
+        &self.elem_rhs_l
+    }
+
+    /// Number of elements.
+    pub fn n_elements(&self) -> usize {
+        self.n_elements
+    }
+
+    /// Number of P_k nodes the inputs must have.
+    pub fn n_nodes(&self) -> usize {
+        self.n_nodes
+    }
+
+    /// Local matrix entries per element (`StepLayout::len()`).
+    pub fn entries_per_element(&self) -> usize {
+        self.lm
+    }
+
+    /// Local unknowns per element (`StepLayout::local_dofs()`).
+    pub fn dofs_per_element(&self) -> usize {
+        self.ld
+    }
+
+    /// Kernel precision.
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// Name of the adapter the kernels run on.
+    pub fn adapter_name(&self) -> &str {
+        &self.adapter_name
+    }
+
+    /// Elements per chunk (dispatch pair); the mesh takes `ceil(n_elements / this)` chunks.
+    pub fn chunk_capacity(&self) -> usize {
+        self.chunk_capacity
+    }
+}
+
+fn lock_slot(
+    slot: &MapSlot,
+) -> std::sync::MutexGuard<'_, Option<Result<(), wgpu::BufferAsyncError>>> {
+    slot.lock().unwrap_or_else(|p| p.into_inner())
+}

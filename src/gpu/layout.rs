@@ -1,0 +1,129 @@
+//! Host mirrors of the data the kernels share with the host: uniform structs, the layout
+//! of the reference tables and of the geometry records (see `shaders/common.wgsl`).
+//!
+//! Every struct here is `#[repr(C)]` + `bytemuck::{Pod, Zeroable}`, padded explicitly, and
+//! names the WGSL struct it mirrors. The `u32` constants repeat the WGSL ones; the test
+//! `layout_constants_match_wgsl` in `tests/gpu.rs` compares them with naga's evaluation.
+
+use super::shaders::ElementSizes;
+use crate::fe::geometry::ReferenceElement;
+use bytemuck::{Pod, Zeroable};
+
+/// Invocations per workgroup of `geometry_main` (WGSL `GEOMETRY_WORKGROUP_SIZE`).
+pub const GEOMETRY_WORKGROUP_SIZE: u32 = 64;
+/// Invocations per workgroup of `element_step_main` (WGSL `ELEMENT_WORKGROUP_SIZE`).
+pub const ELEMENT_WORKGROUP_SIZE: u32 = 64;
+
+/// Offsets within one geometry record (WGSL `GEO_*`), in REALs.
+pub mod geo {
+    /// X(ξ) (3).
+    pub const X: usize = 0;
+    /// t₁ (3).
+    pub const T1: usize = 3;
+    /// t₂ (3).
+    pub const T2: usize = 6;
+    /// g₁₁, g₁₂, g₂₂.
+    pub const METRIC: usize = 9;
+    /// √g (0 marks a degenerate point).
+    pub const SQRT_G: usize = 12;
+    /// Weight · √g.
+    pub const DA: usize = 13;
+    /// ν (3).
+    pub const NORMAL: usize = 14;
+    /// P, row major (9).
+    pub const P: usize = 17;
+    /// B, row major (9).
+    pub const B: usize = 26;
+    /// β.
+    pub const BETA: usize = 35;
+    /// u^n at the point (3).
+    pub const U: usize = 36;
+    /// v^n at the point (3).
+    pub const V: usize = 39;
+    /// ∇_S φ_j (3 per node).
+    pub const GRADS: usize = 42;
+
+    /// Record length for `nl` P_k nodes (WGSL `GEO_STRIDE`).
+    pub const fn stride(nl: usize) -> usize {
+        GRADS + 3 * nl
+    }
+}
+
+/// Mirrors WGSL `StepParams` with `REAL = f64` (size 32, align 8).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StepParamsF64 {
+    /// τ.
+    pub tau: f64,
+    /// τ/Re.
+    pub visc: f64,
+    /// τ/Be.
+    pub bend: f64,
+    /// Nonzero: assemble the convection term.
+    pub convection: u32,
+    /// WGSL's implicit tail padding to the struct alignment of 8.
+    pub _pad: u32,
+}
+
+/// Mirrors WGSL `StepParams` with `REAL = f32` (size 16).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StepParamsF32 {
+    /// τ.
+    pub tau: f32,
+    /// τ/Re.
+    pub visc: f32,
+    /// τ/Be.
+    pub bend: f32,
+    /// Nonzero: assemble the convection term.
+    pub convection: u32,
+}
+
+/// Mirrors WGSL `Chunk`: the elements one pair of dispatches covers (size 16).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct ChunkInfo {
+    /// Global index of the chunk's first element.
+    pub element_base: u32,
+    /// Elements in the chunk.
+    pub n_elements: u32,
+    /// Padding to 16 bytes.
+    pub _pad0: u32,
+    /// Padding to 16 bytes.
+    pub _pad1: u32,
+}
+
+/// The reference tables in the order the kernels read them (WGSL `TAB_*`): weights[q],
+/// values[q][j], grads[q][j][a], hessians[q][j][11,12,22], pressure values[q][c].
+///
+/// Built from the same `ReferenceElement` the CPU twin uses, so basis and quadrature have a
+/// single source.
+pub fn reference_tables(re: &ReferenceElement) -> Vec<f64> {
+    let s = ElementSizes::of(re);
+    let mut t = Vec::with_capacity(s.nq * (1 + 6 * s.nl + s.np));
+    t.extend_from_slice(&re.quad.weights);
+    for ev in &re.evals {
+        t.extend_from_slice(&ev.values);
+    }
+    for ev in &re.evals {
+        t.extend(ev.grads.iter().flatten());
+    }
+    for ev in &re.evals {
+        t.extend(ev.hessians.iter().flatten());
+    }
+    for pv in &re.pressure_values {
+        t.extend_from_slice(pv);
+    }
+    debug_assert_eq!(t.len(), tables_len(s));
+    t
+}
+
+/// Length of the reference tables (WGSL `TAB_LEN`).
+pub fn tables_len(s: ElementSizes) -> usize {
+    s.nq * (1 + 6 * s.nl + s.np)
+}
+
+/// Work items of the element kernel per element (WGSL `ITEMS_PER_ELEMENT`).
+pub fn items_per_element(s: ElementSizes) -> usize {
+    s.nl * s.nl + s.nl * s.np + s.nl
+}

@@ -1,0 +1,336 @@
+//! GPU kernels: WGSL validation (no adapter needed) and GPU element matrices/loads against
+//! the CPU twin `step_element`.
+//!
+//! The GPU-vs-CPU tests need an adapter. Headless, that is Mesa's lavapipe
+//! (`apt install mesa-vulkan-drivers libvulkan1`). Without one they fail when `CI=true`,
+//! and otherwise print a warning and return. `FDS_GPU_ADAPTER` picks an adapter by name.
+
+use fds_gpu::assembly::step::{KernelParams, StepLayout};
+use fds_gpu::fe::geometry::{ReferenceElement, Vec3};
+use fds_gpu::gpu::layout::{self, geo};
+use fds_gpu::gpu::shaders::{self, ElementSizes, Kernel};
+use fds_gpu::gpu::{CpuTwinAssembler, GpuAssembler, GpuContext, GpuError, Precision};
+use fds_gpu::mesh::builtin::{icosphere, ExactSurface};
+use fds_gpu::mesh::Surface;
+
+const PRECISIONS: [Precision; 2] = [Precision::F64, Precision::F32];
+
+fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true")
+}
+
+/// The GPU context, or `None` (with a loud warning) outside CI when there is no adapter.
+fn context() -> Option<GpuContext> {
+    let want = std::env::var("FDS_GPU_ADAPTER").ok();
+    match GpuContext::new(want.as_deref(), true) {
+        Ok(ctx) => {
+            if !ctx.has_f64() {
+                let msg = format!(
+                    "adapter {} has no SHADER_F64; the f64 GPU tests need it (lavapipe offers it: \
+                     apt install mesa-vulkan-drivers libvulkan1)",
+                    ctx.adapter()
+                );
+                assert!(!in_ci(), "{msg}");
+                eprintln!("\n!!!!! WARNING: {msg}; GPU tests SKIPPED !!!!!\n");
+                return None;
+            }
+            eprintln!("GPU tests on adapter {}", ctx.adapter());
+            Some(ctx)
+        }
+        Err(e) => {
+            let msg = format!(
+                "no usable GPU adapter ({e}). The GPU tests need one; headless that is Mesa's \
+                 lavapipe: apt install mesa-vulkan-drivers libvulkan1"
+            );
+            assert!(!in_ci(), "{msg}");
+            eprintln!("\n!!!!! WARNING: {msg}\n!!!!! GPU-vs-CPU tests SKIPPED (they fail under CI=true)\n");
+            None
+        }
+    }
+}
+
+#[test]
+fn wgsl_sources_validate_in_both_precisions() {
+    for k in [1, 2, 3] {
+        let sizes = ElementSizes::of(&ReferenceElement::new(k));
+        for precision in PRECISIONS {
+            for kernel in Kernel::ALL {
+                let src = shaders::compose(kernel, precision, sizes);
+                let module = shaders::validate(&src).unwrap_or_else(|e| {
+                    panic!(
+                        "{} ({precision}, k = {k}) invalid:\n{e}",
+                        kernel.file_name()
+                    )
+                });
+                assert!(
+                    module
+                        .entry_points
+                        .iter()
+                        .any(|ep| ep.name == kernel.entry_point()),
+                    "{} has no entry point {}",
+                    kernel.file_name(),
+                    kernel.entry_point()
+                );
+            }
+        }
+    }
+}
+
+/// naga 30 takes `f64` and `lf` without an `enable` directive and has no `enable f64;`;
+/// f64 modules need the FLOAT64 capability. (If a naga update changes this, the prelude in
+/// src/gpu/shaders.rs has to follow.)
+#[test]
+fn naga_f64_needs_capability_not_enable() {
+    let plain = "fn f(x: f64) -> f64 { return x * 2.0lf + 0.5; }";
+    let m = naga::front::wgsl::parse_str(plain).expect("f64 parses without enable");
+    let mut without = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    );
+    assert!(without.validate(&m).is_err(), "f64 must need FLOAT64");
+    let mut with = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::FLOAT64,
+    );
+    with.validate(&m).expect("valid with FLOAT64");
+    assert!(naga::front::wgsl::parse_str(&format!("enable f64;\n{plain}")).is_err());
+}
+
+#[test]
+fn shader_errors_name_file_and_line() {
+    let sizes = ElementSizes::of(&ReferenceElement::new(2));
+    let mut src = shaders::compose(Kernel::Geometry, Precision::F64, sizes);
+    let (_, first) = *src.parts.last().unwrap();
+    // Break line 3 of geometry.wgsl.
+    let mut lines: Vec<String> = src.text.lines().map(str::to_string).collect();
+    lines[first + 1] = "let broken = ;".into();
+    src.text = lines.join("\n");
+    let e = shaders::validate(&src).unwrap_err();
+    assert!(e.starts_with("geometry.wgsl:3:"), "{e}");
+}
+
+#[test]
+fn layout_constants_match_wgsl() {
+    for k in [2, 3] {
+        let re = ReferenceElement::new(k);
+        let sizes = ElementSizes::of(&re);
+        let step = StepLayout::new(&re);
+        for precision in PRECISIONS {
+            let src = shaders::compose(Kernel::ElementStep, precision, sizes);
+            let m = shaders::validate(&src).unwrap();
+            let c = |name: &str| {
+                shaders::u32_constant(&m, name).unwrap_or_else(|| panic!("no constant {name}"))
+                    as usize
+            };
+            assert_eq!(c("GEO_STRIDE"), geo::stride(sizes.nl));
+            for (name, v) in [
+                ("GEO_X", geo::X),
+                ("GEO_T1", geo::T1),
+                ("GEO_T2", geo::T2),
+                ("GEO_METRIC", geo::METRIC),
+                ("GEO_SQRT_G", geo::SQRT_G),
+                ("GEO_DA", geo::DA),
+                ("GEO_NORMAL", geo::NORMAL),
+                ("GEO_P", geo::P),
+                ("GEO_B", geo::B),
+                ("GEO_BETA", geo::BETA),
+                ("GEO_U", geo::U),
+                ("GEO_V", geo::V),
+                ("GEO_GRADS", geo::GRADS),
+            ] {
+                assert_eq!(c(name), v, "{name}");
+            }
+            assert_eq!(c("TAB_LEN"), layout::tables_len(sizes));
+            assert_eq!(c("TAB_LEN"), layout::reference_tables(&re).len());
+            assert_eq!(c("LOCAL_ENTRIES"), step.len());
+            assert_eq!(c("LOCAL_DOFS"), step.local_dofs());
+            assert_eq!(c("ITEMS_PER_ELEMENT"), layout::items_per_element(sizes));
+            assert_eq!(
+                c("GEOMETRY_WORKGROUP_SIZE"),
+                layout::GEOMETRY_WORKGROUP_SIZE as usize
+            );
+            assert_eq!(
+                c("ELEMENT_WORKGROUP_SIZE"),
+                layout::ELEMENT_WORKGROUP_SIZE as usize
+            );
+        }
+    }
+}
+
+/// u = (x₁, −x₀, 0.3 x₂) and v = u − Y/τ with a Y that is not a multiple of u.
+fn fields(surface: &Surface, tau: f64) -> (Vec<Vec3>, Vec<Vec3>) {
+    let u: Vec<Vec3> = surface
+        .nodes
+        .iter()
+        .map(|x| [x[1], -x[0], 0.3 * x[2]])
+        .collect();
+    let v = surface
+        .nodes
+        .iter()
+        .zip(&u)
+        .map(|(x, u)| {
+            let y = [
+                tau * 0.1 * x[0].sin(),
+                tau * 0.2 * x[1] * x[2],
+                -tau * 0.1 * x[0],
+            ];
+            [u[0] - y[0] / tau, u[1] - y[1] / tau, u[2] - y[2] / tau]
+        })
+        .collect();
+    (u, v)
+}
+
+fn rel_frobenius(gpu: &[f64], cpu: &[f64]) -> f64 {
+    let (mut d, mut n) = (0.0, 0.0);
+    for (g, c) in gpu.iter().zip(cpu) {
+        d += (g - c) * (g - c);
+        n += c * c;
+    }
+    if n == 0.0 {
+        d.sqrt()
+    } else {
+        (d / n).sqrt()
+    }
+}
+
+/// Largest per-element relative Frobenius difference of (matrix, rhs, rhs_λ).
+fn max_element_errors(
+    gpu: &GpuAssembler,
+    cpu: &CpuTwinAssembler,
+    lm: usize,
+    ld: usize,
+) -> [f64; 3] {
+    let mut worst = [0.0f64; 3];
+    let pairs: [(&[f64], &[f64], usize); 3] = [
+        (gpu.element_matrix(), cpu.element_matrix(), lm),
+        (gpu.element_rhs(), cpu.element_rhs(), ld),
+        (gpu.element_rhs_lambda(), cpu.element_rhs_lambda(), ld),
+    ];
+    for (w, (g, c, len)) in worst.iter_mut().zip(pairs) {
+        assert_eq!(g.len(), c.len());
+        for (ge, ce) in g.chunks(len).zip(c.chunks(len)) {
+            let e = rel_frobenius(ge, ce);
+            assert!(e.is_finite());
+            *w = w.max(e);
+        }
+    }
+    worst
+}
+
+fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<usize>) {
+    let re = ReferenceElement::new(surface.order());
+    let step = StepLayout::new(&re);
+    let params = KernelParams {
+        tau: 1e-3,
+        re: 1.0,
+        be: 2.0,
+        convection: true,
+    };
+    let (u, v) = fields(surface, params.tau);
+    let mut cpu = CpuTwinAssembler::new(&re, &surface.velocity.cells);
+    cpu.assemble(&surface.nodes, &u, &v, &params).unwrap();
+    for precision in PRECISIONS {
+        let mut gpu = GpuAssembler::with_chunk_limit(
+            ctx,
+            &re,
+            &surface.velocity.cells,
+            surface.velocity.n_nodes,
+            precision,
+            chunk_limit.unwrap_or(usize::MAX),
+        )
+        .unwrap();
+        // Twice: the second call reuses every buffer and must give the same answer.
+        for pass in 0..2 {
+            gpu.assemble(&surface.nodes, &u, &v, &params).unwrap();
+            let e = max_element_errors(&gpu, &cpu, step.len(), step.local_dofs());
+            let tol = match precision {
+                Precision::F64 => 1e-12,
+                Precision::F32 => 1e-5,
+            };
+            println!(
+                "{name} k={} {precision} ({} elements, {} chunks of ≤ {}) pass {pass}: max rel. Frobenius \
+                 matrix {:.2e}, rhs {:.2e}, rhs_λ {:.2e}",
+                surface.order(),
+                surface.n_cells(),
+                surface.n_cells().div_ceil(gpu.chunk_capacity()),
+                gpu.chunk_capacity(),
+                e[0],
+                e[1],
+                e[2]
+            );
+            assert!(
+                e.iter().all(|&x| x <= tol),
+                "{name} k={} {precision}: {e:?} above {tol:e}",
+                surface.order()
+            );
+        }
+    }
+}
+
+#[test]
+fn gpu_matches_cpu_twin_perturbed_sphere() {
+    let Some(ctx) = context() else { return };
+    for k in [2, 3] {
+        let s = Surface::new("p", icosphere(2), k, Some(ExactSurface::PerturbedSphere));
+        compare(&ctx, "perturbed sphere", &s, None);
+    }
+}
+
+#[test]
+fn gpu_matches_cpu_twin_bunny() {
+    let Some(ctx) = context() else { return };
+    for k in [2, 3] {
+        let (s, _) = fds_gpu::mesh::load_surface("bunny:500", k).unwrap();
+        compare(&ctx, "bunny-500", &s, None);
+    }
+}
+
+/// Several chunks (small chunk limit): the per-chunk bindings and offsets are right.
+#[test]
+fn gpu_matches_cpu_twin_in_chunks() {
+    let Some(ctx) = context() else { return };
+    let s = Surface::new("p", icosphere(3), 2, Some(ExactSurface::PerturbedSphere));
+    compare(&ctx, "perturbed sphere (chunked)", &s, Some(300));
+}
+
+#[test]
+fn gpu_reports_degenerate_elements() {
+    let Some(ctx) = context() else { return };
+    let mut s = Surface::new("s", icosphere(1), 2, Some(ExactSurface::UnitSphere));
+    // Collapse element 3 onto its first vertex: √g = 0 there (and on its neighbours).
+    let cell: Vec<usize> = s.velocity.cell(3).to_vec();
+    let x0 = s.nodes[cell[0]];
+    for g in cell {
+        s.nodes[g] = x0;
+    }
+    let zero = vec![[0.0; 3]; s.velocity.n_nodes];
+    let params = KernelParams {
+        tau: 1e-3,
+        re: 1.0,
+        be: 2.0,
+        convection: false,
+    };
+    let mut gpu = GpuAssembler::for_surface(&ctx, &s, Precision::F64).unwrap();
+    match gpu.assemble(&s.nodes, &zero, &zero, &params) {
+        Err(GpuError::Degenerate(d)) => {
+            assert!(d.element <= 3, "element {}", d.element);
+        }
+        other => panic!("expected a degenerate element, got {other:?}"),
+    }
+    // Wrong input lengths are errors, not panics.
+    assert!(matches!(
+        gpu.assemble(&s.nodes[1..], &zero, &zero, &params),
+        Err(GpuError::InputLength { .. })
+    ));
+}
+
+#[test]
+fn unknown_adapter_is_an_error_listing_the_adapters() {
+    match GpuContext::new(Some("no-such-adapter-xyz"), false) {
+        Err(GpuError::NoAdapter { requested, .. }) => {
+            assert_eq!(requested.as_deref(), Some("no-such-adapter-xyz"))
+        }
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("matched a nonexistent adapter"),
+    }
+}

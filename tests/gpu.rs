@@ -20,6 +20,7 @@ fn in_ci() -> bool {
 }
 
 /// The GPU context, or `None` (with a loud warning) outside CI when there is no adapter.
+/// An adapter without `SHADER_F64` fails under CI and runs only the f32 checks otherwise.
 fn context() -> Option<GpuContext> {
     let want = std::env::var("FDS_GPU_ADAPTER").ok();
     match GpuContext::new(want.as_deref(), true) {
@@ -31,8 +32,7 @@ fn context() -> Option<GpuContext> {
                     ctx.adapter()
                 );
                 assert!(!in_ci(), "{msg}");
-                eprintln!("\n!!!!! WARNING: {msg}; GPU tests SKIPPED !!!!!\n");
-                return None;
+                eprintln!("\n!!!!! WARNING: {msg}; f64 GPU checks SKIPPED, f32 only !!!!!\n");
             }
             eprintln!("GPU tests on adapter {}", ctx.adapter());
             Some(ctx)
@@ -43,10 +43,20 @@ fn context() -> Option<GpuContext> {
                  lavapipe: apt install mesa-vulkan-drivers libvulkan1"
             );
             assert!(!in_ci(), "{msg}");
-            eprintln!("\n!!!!! WARNING: {msg}\n!!!!! GPU-vs-CPU tests SKIPPED (they fail under CI=true)\n");
+            eprintln!(
+                "\n!!!!! WARNING: {msg}\n!!!!! GPU-vs-CPU tests SKIPPED (they fail under CI=true)\n"
+            );
             None
         }
     }
+}
+
+/// The precisions the context can run.
+fn precisions(ctx: &GpuContext) -> Vec<Precision> {
+    PRECISIONS
+        .into_iter()
+        .filter(|&p| p == Precision::F32 || ctx.has_f64())
+        .collect()
 }
 
 #[test]
@@ -229,7 +239,7 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
     let (u, v) = fields(surface, params.tau);
     let mut cpu = CpuTwinAssembler::new(&re, &surface.velocity.cells);
     cpu.assemble(&surface.nodes, &u, &v, &params).unwrap();
-    for precision in PRECISIONS {
+    for precision in precisions(ctx) {
         let mut gpu = GpuAssembler::with_chunk_limit(
             ctx,
             &re,
@@ -310,7 +320,8 @@ fn gpu_reports_degenerate_elements() {
         be: 2.0,
         convection: false,
     };
-    let mut gpu = GpuAssembler::for_surface(&ctx, &s, Precision::F64).unwrap();
+    let precision = precisions(&ctx)[0];
+    let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();
     match gpu.assemble(&s.nodes, &zero, &zero, &params) {
         Err(GpuError::Degenerate(d)) => {
             assert!(d.element <= 3, "element {}", d.element);

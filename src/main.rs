@@ -264,6 +264,15 @@ struct RunArgs {
     /// Reuse the last LU as GMRES preconditioner across steps: on or off (default).
     #[arg(long)]
     reuse_lu: Option<OnOff>,
+    /// Element assembly: auto (a real GPU if present, else the CPU twin), gpu, cpu.
+    #[arg(long)]
+    backend: Option<String>,
+    /// GPU adapter: a substring of its name (e.g. llvmpipe for the software adapter).
+    #[arg(long)]
+    adapter: Option<String>,
+    /// GPU kernel precision: f64 (default where available) or f32.
+    #[arg(long)]
+    precision: Option<String>,
     /// Stability guard: stop if ΔA exceeds this (default 0.2).
     #[arg(long)]
     max_d_area: Option<f64>,
@@ -306,6 +315,9 @@ impl RunArgs {
             redistribute: self.redistribute,
             adaptive: self.adaptive.then_some(true),
             solver: self.solver.clone(),
+            backend: self.backend.clone(),
+            adapter: self.adapter.clone(),
+            precision: self.precision.clone(),
             reuse_lu: self.reuse_lu.map(|v| matches!(v, OnOff::On)),
             max_d_area: self.max_d_area,
             max_d_volume: self.max_d_volume,
@@ -387,6 +399,9 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
 fn execute(mut run: Run) -> Result<()> {
     let quiet = run.config.quiet;
     if !quiet {
+        for n in &run.notices {
+            println!("notice: {n}");
+        }
         println!(
             "  {} triangles, {} P_k nodes, {} unknowns",
             run.surface.n_cells(),

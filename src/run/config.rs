@@ -57,6 +57,12 @@ pub struct RunOptions {
     pub solver: Option<String>,
     /// Reuse the last LU as a GMRES preconditioner (refactor when iterations grow).
     pub reuse_lu: Option<bool>,
+    /// Element assembly backend: auto, gpu, cpu.
+    pub backend: Option<String>,
+    /// Substring of the adapter name (e.g. llvmpipe).
+    pub adapter: Option<String>,
+    /// GPU kernel precision: f64, f32 (auto: f64 where available).
+    pub precision: Option<String>,
 }
 
 /// Errors of the configuration.
@@ -140,6 +146,23 @@ pub struct RunConfig {
     /// LU reuse with GMRES.
     #[serde(default)]
     pub reuse_lu: bool,
+    /// Assembly backend.
+    #[serde(default = "default_backend")]
+    pub backend: String,
+    /// Adapter filter.
+    #[serde(default)]
+    pub adapter: Option<String>,
+    /// Precision.
+    #[serde(default = "default_precision")]
+    pub precision: String,
+}
+
+fn default_backend() -> String {
+    "auto".into()
+}
+
+fn default_precision() -> String {
+    "auto".into()
 }
 
 /// The default backend: the fastest measured here (README, `cargo bench --bench solve`).
@@ -190,7 +213,10 @@ impl RunOptions {
             redistribute,
             adaptive,
             solver,
-            reuse_lu
+            reuse_lu,
+            backend,
+            adapter,
+            precision
         )
     }
 
@@ -298,6 +324,29 @@ impl RunOptions {
                 name
             },
             reuse_lu: self.reuse_lu.unwrap_or(false),
+            backend: {
+                let b = self.backend.clone().unwrap_or_else(default_backend);
+                if !["auto", "gpu", "cpu"].contains(&b.as_str()) {
+                    return Err(ConfigError::Invalid {
+                        name: "backend",
+                        value: b,
+                        why: "must be auto, gpu or cpu".into(),
+                    });
+                }
+                b
+            },
+            adapter: self.adapter.clone(),
+            precision: {
+                let p = self.precision.clone().unwrap_or_else(default_precision);
+                if !["auto", "f64", "f32"].contains(&p.as_str()) {
+                    return Err(ConfigError::Invalid {
+                        name: "precision",
+                        value: p,
+                        why: "must be f64 or f32".into(),
+                    });
+                }
+                p
+            },
         })
     }
 }

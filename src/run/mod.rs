@@ -48,6 +48,9 @@ pub enum RunError {
     /// Checkpoint.
     #[error(transparent)]
     Checkpoint(#[from] checkpoint::CheckpointError),
+    /// The GPU backend could not be set up.
+    #[error("GPU backend: {0}")]
+    Gpu(String),
     /// A run inside a study did not complete.
     #[error("study run in {dir} did not complete: {status}")]
     StudyRun {
@@ -56,6 +59,67 @@ pub enum RunError {
         /// Its status.
         status: String,
     },
+}
+
+/// Picks the assembly backend (`--backend auto|gpu|cpu`) and installs the GPU kernels in
+/// the stepper when chosen. `auto` takes a real GPU if one exists and otherwise keeps the
+/// CPU twin (a software adapter such as lavapipe is slower than the twin), with a notice.
+fn choose_backend(
+    config: &RunConfig,
+    surface: &Surface,
+    stepper: &mut Stepper,
+    notices: &mut Vec<String>,
+) -> Result<String, RunError> {
+    use crate::gpu::{GpuAssembler, GpuContext, Precision};
+    let gpu_err = |e: crate::gpu::GpuError| RunError::Gpu(e.to_string());
+    let want_f64 = config.precision != "f32";
+    let open = |want: bool| GpuContext::new(config.adapter.as_deref(), want);
+    match config.backend.as_str() {
+        "cpu" => Ok("cpu".into()),
+        mode => {
+            let ctx = match open(want_f64) {
+                Ok(c) => c,
+                Err(e) if mode == "auto" => {
+                    notices.push(format!(
+                        "no usable GPU adapter ({e}); assembling on the CPU twin"
+                    ));
+                    return Ok("cpu".into());
+                }
+                Err(crate::gpu::GpuError::NoF64 { adapter }) if config.precision == "auto" => {
+                    notices.push(format!(
+                        "adapter {adapter} has no f64: using f32 element kernels (element matrices to ~1e-6 relative, above a k = 3 study's errors)"
+                    ));
+                    open(false).map_err(gpu_err)?
+                }
+                Err(e) => return Err(gpu_err(e)),
+            };
+            if mode == "auto" && ctx.adapter().device_type == "Cpu" {
+                notices.push(format!(
+                    "only a software adapter ({}) found: assembling on the CPU twin, which is faster here (use --backend gpu to force it)",
+                    ctx.adapter_name()
+                ));
+                return Ok("cpu".into());
+            }
+            let precision = if ctx.has_f64() && want_f64 {
+                Precision::F64
+            } else {
+                Precision::F32
+            };
+            if precision == Precision::F32 {
+                notices.push(
+                    "f32 element kernels: element matrices accurate to ~1e-6 relative".into(),
+                );
+            }
+            let asm = GpuAssembler::for_surface(&ctx, surface, precision).map_err(gpu_err)?;
+            notices.push(format!(
+                "GPU assembly on {} ({})",
+                ctx.adapter(),
+                precision.name()
+            ));
+            stepper.use_gpu(asm);
+            Ok("gpu".into())
+        }
+    }
 }
 
 /// The solver configuration of a resolved run configuration.
@@ -243,6 +307,9 @@ pub struct Run {
     started: Instant,
     wall_before: f64,
     interrupt: Arc<AtomicBool>,
+    /// One-line notices for the user (backend choice, precision).
+    pub notices: Vec<String>,
+    backend: String,
 }
 
 impl Run {
@@ -275,8 +342,10 @@ impl Run {
             ..Default::default()
         };
         state.lambda = 0.0;
-        let stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
+        let mut stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
             .map_err(StepError::from)?;
+        let mut notices = Vec::new();
+        let backend = choose_backend(&config, &surface, &mut stepper, &mut notices)?;
         let diag0 =
             diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
         let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
@@ -305,6 +374,8 @@ impl Run {
             started: Instant::now(),
             wall_before: 0.0,
             interrupt,
+            notices,
+            backend,
         };
         let (div0, _) =
             divergence_error(&run.surface, &run.re_el, &run.state.u).map_err(StepError::from)?;
@@ -344,8 +415,11 @@ impl Run {
             volume_constraint: config.volume_constraint,
         };
         let re_el = ReferenceElement::new(config.order);
-        let stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
+        let mut stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
             .map_err(StepError::from)?;
+        stepper.params.tau = ck.tau;
+        let mut notices = Vec::new();
+        let backend = choose_backend(&config, &surface, &mut stepper, &mut notices)?;
         let diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
             .map_err(StepError::from)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -365,6 +439,8 @@ impl Run {
             started: Instant::now(),
             wall_before: ck.wall_seconds,
             interrupt,
+            notices,
+            backend,
         })
     }
 
@@ -468,6 +544,7 @@ impl Run {
                     e.element
                 )),
                 Err(StepError::Solve(e)) => Err(format!("linear solve failed: {e}")),
+                Err(StepError::Gpu(e)) => Err(format!("GPU assembly failed: {e}")),
                 Ok(r) => match self.guard(&r) {
                     Ok(()) => Ok(r),
                     Err(why) => Err(why),
@@ -689,9 +766,12 @@ impl Run {
             max_displacement: e.max_displacement,
             wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
             seconds: e.seconds,
-            backend: "cpu".into(),
-            adapter: "cpu".into(),
-            precision: "f64".into(),
+            backend: self.backend.clone(),
+            adapter: self
+                .stepper
+                .gpu_info()
+                .map_or_else(|| "cpu".to_string(), |g| g.0),
+            precision: self.stepper.gpu_info().map_or("f64", |g| g.1).to_string(),
             solver: format!(
                 "{}{}",
                 self.config.solver,

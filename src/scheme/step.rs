@@ -77,6 +77,29 @@ pub enum StepError {
     /// The linear solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// The GPU assembly failed.
+    #[error("GPU assembly: {0}")]
+    Gpu(String),
+}
+
+/// Scatters element matrices and loads through the fixed map (shared by both backends).
+fn scatter_all(
+    pattern: &Pattern,
+    dofs: &[u32],
+    mat: &[f64],
+    rhs_e: &[f64],
+    rhs_l: &[f64],
+    values: &mut [f64],
+    rhs: &mut [f64],
+) {
+    pattern.scatter(mat, values);
+    let n = pattern.n;
+    rhs.iter_mut().for_each(|x| *x = 0.0);
+    let (r0, r1) = rhs.split_at_mut(n);
+    for ((d, a), b) in dofs.iter().zip(rhs_e).zip(rhs_l) {
+        r0[*d as usize] += a;
+        r1[*d as usize] += b;
+    }
 }
 
 /// Everything that is built once per run and reused every step.
@@ -99,6 +122,9 @@ pub struct Stepper {
     pub rhs: Vec<f64>,
     /// Step parameters.
     pub params: StepParams,
+    /// GPU element kernels, when the GPU backend is on.
+    gpu: Option<crate::gpu::GpuAssembler>,
+    gpu_v: Vec<Vec3>,
 }
 
 impl Stepper {
@@ -139,12 +165,26 @@ impl Stepper {
             dofs,
             solver,
             params,
+            gpu: None,
+            gpu_v: Vec::new(),
         })
     }
 
     /// Number of unknowns.
     pub fn n_unknowns(&self) -> usize {
         self.pattern.n
+    }
+
+    /// Switches element assembly to the GPU kernels (same layout, same scatter).
+    pub fn use_gpu(&mut self, gpu: crate::gpu::GpuAssembler) {
+        self.gpu = Some(gpu);
+    }
+
+    /// The GPU assembler's adapter and precision, if the GPU backend is on.
+    pub fn gpu_info(&self) -> Option<(String, &'static str)> {
+        self.gpu
+            .as_ref()
+            .map(|g| (g.adapter_name().to_string(), g.precision().name()))
     }
 
     /// The linear solver (its backend, counters and reuse options).
@@ -179,6 +219,38 @@ impl Stepper {
         } else {
             p.tau
         };
+        if let Some(gpu) = self.gpu.as_mut() {
+            // GPU path: upload X^n, u^n, v^n; the kernels write the same local-entry layout.
+            self.gpu_v.clear();
+            self.gpu_v
+                .extend(state.u.iter().zip(&state.y).map(|(ug, yg)| {
+                    [
+                        ug[0] - yg[0] / tau,
+                        ug[1] - yg[1] / tau,
+                        ug[2] - yg[2] / tau,
+                    ]
+                }));
+            gpu.assemble(&surface.nodes, &state.u, &self.gpu_v, &kp)
+                .map_err(|e| match e {
+                    crate::gpu::GpuError::Degenerate(d) => StepError::Degenerate(d),
+                    other => StepError::Gpu(other.to_string()),
+                })?;
+            let (m, r, rl) = (
+                gpu.element_matrix(),
+                gpu.element_rhs(),
+                gpu.element_rhs_lambda(),
+            );
+            scatter_all(
+                &self.pattern,
+                &self.dofs,
+                m,
+                r,
+                rl,
+                &mut self.values,
+                &mut self.rhs,
+            );
+            return Ok(());
+        }
         self.elem_mat
             .par_chunks_mut(lm)
             .zip(self.elem_rhs.par_chunks_mut(ld))
@@ -217,14 +289,15 @@ impl Stepper {
                     )
                 },
             )?;
-        self.pattern.scatter(&self.elem_mat, &mut self.values);
-        let n = self.pattern.n;
-        self.rhs.iter_mut().for_each(|x| *x = 0.0);
-        let (r0, r1) = self.rhs.split_at_mut(n);
-        for ((d, a), b) in self.dofs.iter().zip(&self.elem_rhs).zip(&self.elem_rhs_l) {
-            r0[*d as usize] += a;
-            r1[*d as usize] += b;
-        }
+        scatter_all(
+            &self.pattern,
+            &self.dofs,
+            &self.elem_mat,
+            &self.elem_rhs,
+            &self.elem_rhs_l,
+            &mut self.values,
+            &mut self.rhs,
+        );
         Ok(())
     }
 

@@ -127,7 +127,7 @@ pub fn solver_config(config: &RunConfig) -> Result<crate::solve::SolverConfig, R
     let kind = config
         .solver
         .parse::<crate::solve::SolverKind>()
-        .map_err(|e| StepError::Solve(e))?;
+        .map_err(StepError::Solve)?;
     Ok(crate::solve::SolverConfig {
         kind,
         reuse: config.reuse_lu.then(crate::solve::ReuseOptions::default),

@@ -130,15 +130,15 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let s = stepper.pattern.symbolic();
     let s = s.as_ref();
     let mut ax = vec![0.0; n];
-    for j in 0..n {
+    for (j, xj) in x[..n].iter().enumerate() {
         for p in s.col_ptr()[j]..s.col_ptr()[j + 1] {
-            ax[s.row_idx()[p]] += stepper.values[p] * x[j];
+            ax[s.row_idx()[p]] += stepper.values[p] * xj;
         }
     }
     let (mut rr, mut bb) = (0.0, 0.0);
-    for i in 0..n {
-        rr += (ax[i] - stepper.rhs[i]).powi(2);
-        bb += stepper.rhs[i].powi(2);
+    for (a, b) in ax.iter().zip(&stepper.rhs[..n]) {
+        rr += (a - b).powi(2);
+        bb += b.powi(2);
     }
     out["first_factor_s"] = json!(first_factor_s);
     out["numeric_s"] = json!(numeric_s);

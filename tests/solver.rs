@@ -33,7 +33,7 @@ fn saddle(nu: usize, np: usize, seed: u64) -> (SymbolicSparseColMat<usize>, Vec<
     let mut rng = Lcg(seed);
     let n = nu + np;
     let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-    let mut add = |cols: &mut Vec<Vec<(usize, f64)>>, i: usize, j: usize, v: f64| {
+    let add = |cols: &mut Vec<Vec<(usize, f64)>>, i: usize, j: usize, v: f64| {
         if let Some(e) = cols[j].iter_mut().find(|e| e.0 == i) {
             e.1 += v;
         } else {
@@ -95,9 +95,9 @@ fn saddle(nu: usize, np: usize, seed: u64) -> (SymbolicSparseColMat<usize>, Vec<
 fn matvec(s: &SymbolicSparseColMat<usize>, v: &[f64], x: &[f64]) -> Vec<f64> {
     let s = s.as_ref();
     let mut y = vec![0.0; s.nrows()];
-    for j in 0..s.ncols() {
+    for (j, xj) in x.iter().enumerate().take(s.ncols()) {
         for k in s.col_ptr()[j]..s.col_ptr()[j + 1] {
-            y[s.row_idx()[k]] += v[k] * x[j];
+            y[s.row_idx()[k]] += v[k] * xj;
         }
     }
     y

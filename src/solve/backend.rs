@@ -56,10 +56,7 @@ impl SolverKind {
 
     /// Whether this build includes the kind.
     pub fn is_available(self) -> bool {
-        match self.feature() {
-            None => true,
-            Some(_) => cfg!(feature = "umfpack"),
-        }
+        self.feature().is_none() || cfg!(feature = "umfpack")
     }
 
     /// The kinds this build includes.

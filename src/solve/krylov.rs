@@ -14,6 +14,7 @@
 use super::backend::{SolverBackend, SolverKind};
 use super::SolveError;
 use faer::sparse::SymbolicSparseColMat;
+use std::time::{Duration, Instant};
 
 /// Parameters of the reuse strategy.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,6 +28,9 @@ pub struct ReuseOptions {
     pub max_iterations: usize,
     /// Refactor before the next step once one solve needed more iterations than this.
     pub refactor_after: usize,
+    /// Also refactor before the next step when the GMRES solves since the last `factor`
+    /// took longer than the last numeric factorization did (reuse no longer pays).
+    pub cost_based: bool,
     /// A restart cycle that does not cut the true residual at least by this factor counts
     /// as stagnation (refactor and redo).
     pub stagnation_ratio: f64,
@@ -39,6 +43,7 @@ impl Default for ReuseOptions {
             restart: 40,
             max_iterations: 120,
             refactor_after: 25,
+            cost_based: true,
             stagnation_ratio: 0.5,
         }
     }
@@ -81,7 +86,7 @@ pub struct ReuseStats {
     pub iterations: usize,
     /// Most iterations one solve needed.
     pub max_iterations: usize,
-    /// Refactorizations triggered by the iteration threshold.
+    /// Refactorizations triggered by the iteration threshold or the cost rule.
     pub refactors_threshold: usize,
     /// Refactorizations triggered by stagnation or failure.
     pub refactors_failure: usize,
@@ -100,6 +105,9 @@ pub struct ReusingSolver {
     has_lu: bool,
     lu_current: bool,
     refactor_pending: bool,
+    /// Time of the last numeric factorization, and of the GMRES solves since `factor`.
+    factor_time: Duration,
+    gmres_time: Duration,
     stats: ReuseStats,
     // GMRES workspace.
     basis: Vec<f64>,
@@ -132,7 +140,7 @@ impl ReusingSolver {
         let row_idx = s.row_idx()[..nnz].to_vec();
         let backend = SolverBackend::new(config.kind, structure)?;
         if let Some(o) = config.reuse {
-            if o.restart == 0 || !(o.tol > 0.0) {
+            if o.restart == 0 || o.tol.is_nan() || o.tol <= 0.0 {
                 return Err(SolveError::Numeric(
                     "GMRES needs restart ≥ 1 and a positive tolerance".into(),
                 ));
@@ -149,6 +157,8 @@ impl ReusingSolver {
             has_lu: false,
             lu_current: false,
             refactor_pending: false,
+            factor_time: Duration::ZERO,
+            gmres_time: Duration::ZERO,
             stats: ReuseStats::default(),
             basis: vec![0.0; if m > 0 { (m + 1) * n } else { 0 }],
             hess: vec![0.0; (m + 1) * m],
@@ -199,7 +209,9 @@ impl ReusingSolver {
             )));
         }
         self.values.copy_from_slice(values);
-        if !self.has_lu || self.refactor_pending {
+        let costly = self.reuse.is_some_and(|o| o.cost_based) && self.gmres_time > self.factor_time;
+        self.gmres_time = Duration::ZERO;
+        if !self.has_lu || self.refactor_pending || costly {
             if self.has_lu {
                 self.stats.refactors_threshold += 1;
             }
@@ -215,7 +227,9 @@ impl ReusingSolver {
     pub fn refactor(&mut self) -> Result<(), SolveError> {
         self.has_lu = false;
         self.refactor_pending = false;
+        let t = Instant::now();
         self.backend.factor(&self.values)?;
+        self.factor_time = t.elapsed();
         self.stats.factorizations += 1;
         self.has_lu = true;
         self.lu_current = true;
@@ -258,7 +272,11 @@ impl ReusingSolver {
             });
         };
         self.b.copy_from_slice(x);
+        let t = Instant::now();
         let (mut it, mut res, mut ok) = self.gmres(x, &opts)?;
+        if !self.lu_current {
+            self.gmres_time += t.elapsed();
+        }
         let mut refactored = false;
         if !ok && !self.lu_current {
             // The old LU does not do: factor the current matrix and solve again.

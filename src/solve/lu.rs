@@ -115,8 +115,7 @@ fn transpose_map(
     let mut at_idx = vec![0usize; nnz];
     let mut map = vec![0usize; nnz];
     for j in 0..n {
-        for k in cp[j]..cp[j + 1] {
-            let r = ri[k];
+        for (k, &r) in ri.iter().enumerate().take(cp[j + 1]).skip(cp[j]) {
             let dst = next[r];
             next[r] += 1;
             at_idx[dst] = j;

@@ -5,7 +5,8 @@
 //! memory (VmHWM of a child process that runs just that case and backend), symbolic,
 //! numeric and solve times, and the amortized time per step over real steps with the
 //! factorization reused as a GMRES preconditioner. Writes
-//! `$CARGO_TARGET_DIR/bench-report/solve.json` (default `target/`) and prints a table.
+//! `$CARGO_TARGET_DIR/bench-report/solve.json` (default `target/`; results of earlier runs
+//! for other cases and backends are kept) and prints a table.
 //!
 //! `cargo bench --bench solve` runs every case;
 //! `cargo bench --bench solve -- bunny:5k 2` one case (all backends);
@@ -362,13 +363,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )
     .join("bench-report");
     std::fs::create_dir_all(&dir)?;
+    let path = dir.join("solve.json");
+    // Keep the results of earlier runs for other (mesh, k, backend) triples, so that cases
+    // run one at a time add up to one report.
+    let key = |v: &Value| {
+        (
+            v["mesh"].to_string(),
+            v["k"].to_string(),
+            v["backend"].to_string(),
+        )
+    };
+    if let Some(old) = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+    {
+        let new: Vec<_> = results.iter().map(key).collect();
+        let kept: Vec<Value> = old["results"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter(|v| !new.contains(&key(v)))
+            .cloned()
+            .collect();
+        results.splice(0..0, kept);
+    }
     let report = json!({
         "bench": "solve",
         "threads": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
         "steps": env_f64("FDS_BENCH_STEPS", 50.0),
         "results": results,
     });
-    let path = dir.join("solve.json");
     std::fs::write(&path, serde_json::to_string_pretty(&report)?)?;
     println!("wrote {}", path.display());
     Ok(())

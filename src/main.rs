@@ -329,10 +329,32 @@ impl RunArgs {
 }
 
 fn main() {
-    if let Err(e) = real_main() {
+    let runtime_dir = quiet_headless_vulkan();
+    let result = real_main();
+    if let Some(d) = runtime_dir {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    if let Err(e) = result {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }
+}
+
+/// Mesa's Vulkan drivers print "error: XDG_RUNTIME_DIR is invalid" on headless machines
+/// where the variable is unset, which reads like an error of ours while the adapter is only
+/// being probed. Give them a private runtime directory (0700) for this process.
+fn quiet_headless_vulkan() -> Option<PathBuf> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return None;
+    }
+    let dir = std::env::temp_dir().join(format!("fds-gpu-runtime-{}", std::process::id()));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        return Some(dir);
+    }
+    None
 }
 
 fn interrupt_flag() -> Result<Arc<AtomicBool>> {

@@ -64,9 +64,16 @@ pub struct GpuContext {
     _instance: wgpu::Instance,
 }
 
+/// The backends searched: the native ones (Vulkan, Metal, DX12) unless `WGPU_BACKEND`
+/// names others (e.g. `WGPU_BACKEND=gl`). GL is left out by default: its EGL probing prints
+/// warnings on headless machines and it offers no f64.
+fn backends() -> wgpu::Backends {
+    wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY)
+}
+
 fn new_instance() -> wgpu::Instance {
     wgpu::Instance::new(wgpu::InstanceDescriptor {
-        backends: wgpu::Backends::all(),
+        backends: backends(),
         ..wgpu::InstanceDescriptor::new_without_display_handle()
     })
 }
@@ -99,7 +106,7 @@ impl GpuContext {
     /// Lists the adapters of all backends.
     pub fn available_adapters() -> Vec<AdapterSummary> {
         let instance = new_instance();
-        pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()))
+        pollster::block_on(instance.enumerate_adapters(backends()))
             .iter()
             .map(AdapterSummary::of)
             .collect()
@@ -114,7 +121,7 @@ impl GpuContext {
     /// The device gets the adapter's full limits (the element buffers are large).
     pub fn new(adapter: Option<&str>, want_f64: bool) -> Result<Self, GpuError> {
         let instance = new_instance();
-        let all = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        let all = pollster::block_on(instance.enumerate_adapters(backends()));
         let needle = adapter.map(str::to_lowercase);
         let chosen = all
             .iter()

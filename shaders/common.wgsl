@@ -15,7 +15,9 @@
 // alignment would differ between f32 and f64). The offsets below are mirrored on the host
 // in src/gpu/layout.rs; a test compares the two.
 
-// Workgroup sizes (invocations per workgroup) of the two kernels.
+// Workgroup sizes (invocations per workgroup) of the two kernels. The geometry kernel
+// runs one invocation per (element, quadrature point), the element kernel one workgroup
+// per element.
 const GEOMETRY_WORKGROUP_SIZE: u32 = 64u;
 const ELEMENT_WORKGROUP_SIZE: u32 = 64u;
 
@@ -65,7 +67,9 @@ const GEO_BETA: u32 = 35u;      // β = |B|² − ½ (tr B)²
 const GEO_U: u32 = 36u;         // u^n at the point (3)
 const GEO_V: u32 = 39u;         // v^n at the point (3)
 const GEO_GRADS: u32 = 42u;     // ∇_S φ_j, j = 0..NL (3 NL)
-const GEO_STRIDE: u32 = GEO_GRADS + 3u * NL;
+const GEO_BGRADS: u32 = GEO_GRADS + 3u * NL; // B ∇_S φ_j (3 NL)
+const GEO_GRAD_V: u32 = GEO_BGRADS + 3u * NL; // ∇_S φ_j · v^n (NL)
+const GEO_STRIDE: u32 = GEO_GRAD_V + NL;
 
 // Element output layout: the CPU twin's (src/assembly/step.rs, StepLayout).
 const FIELDS: u32 = 7u;

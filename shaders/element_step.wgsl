@@ -1,7 +1,8 @@
 // Element matrices and loads of the time step (SPEC §5); GPU twin of
 // `fds_gpu::assembly::step::step_element`, same local entry layout (StepLayout).
 //
-// One invocation per (element, work item). Items of an element, in this order:
+// One workgroup per element; its invocations take the element's work items in turn.
+// Items of an element, in this order:
 //   NL·NL node pairs (a, b)            → the 24 pair entries of (a, b)
 //   NL·NP (velocity a, pressure c)     → the 6 pressure entries of (a, c)
 //   NL load items a                    → rhs and b_λ rows of node a (item a = 0 also
@@ -27,7 +28,17 @@ fn geo3(at: u32) -> vec3<REAL> {
 }
 
 fn node_pair(el: u32, a: u32, b: u32) {
-    var acc: array<REAL, 24>;
+    // The 24 pair entries as vec3 rows (no dynamically indexed local arrays):
+    //   uu[i][j] = entry 4i+j, uh[i] = 4i+3, hu = 12..15, hy = 15..18, yh[i] = 18+2i,
+    //   yy[i] = 19+2i.
+    var uu0 = vec3<REAL>(0.0, 0.0, 0.0);
+    var uu1 = vec3<REAL>(0.0, 0.0, 0.0);
+    var uu2 = vec3<REAL>(0.0, 0.0, 0.0);
+    var uh = vec3<REAL>(0.0, 0.0, 0.0);
+    var hu = vec3<REAL>(0.0, 0.0, 0.0);
+    var hy = vec3<REAL>(0.0, 0.0, 0.0);
+    var yh = vec3<REAL>(0.0, 0.0, 0.0);
+    var yy: REAL = 0.0;
     let tau = params.tau;
     let visc = params.visc;
     let bend = params.bend;
@@ -38,38 +49,58 @@ fn node_pair(el: u32, a: u32, b: u32) {
         let phib = tables[TAB_VALUES + q * NL + b];
         let ga = geo3(rec + GEO_GRADS + 3u * a);
         let gb = geo3(rec + GEO_GRADS + 3u * b);
+        let bgb = geo3(rec + GEO_BGRADS + 3u * b);
         let nu = geo3(rec + GEO_NORMAL);
         let beta = geometry[rec + GEO_BETA];
         let m = pa * phib;
         let s = dot3(ga, gb) * da;
         var conv: REAL = 0.0;
         if params.convection != 0u {
-            conv = pa * dot3(gb, geo3(rec + GEO_V));
+            conv = pa * geometry[rec + GEO_GRAD_V + b];
         }
-        for (var i = 0u; i < 3u; i++) {
-            for (var j = 0u; j < 3u; j++) {
-                var val = visc * (geometry[rec + GEO_P + 3u * i + j] * s + gb[i] * ga[j] * da);
-                if i == j {
-                    val += m + tau * conv;
-                }
-                acc[i * 4u + j] += val;
-            }
-            let bi = rec + GEO_B + 3u * i;
-            let bgi = geometry[bi] * gb[0] + geometry[bi + 1u] * gb[1] + geometry[bi + 2u] * gb[2];
-            // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
-            acc[i * 4u + 3u] -= bend * (nu[i] * s - pa * bgi - beta * m * nu[i]);
-            // (N): (Y·ν, h) − τ(u·ν, h).
-            acc[12u + i] -= tau * m * nu[i];
-            acc[15u + i] += m * nu[i];
-            // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i).
-            acc[18u + 2u * i] += m * nu[i];
-            acc[19u + 2u * i] += s;
-        }
+        let diag = m + tau * conv;
+        // visc (P_ij s + (∇φ_b)_i (∇φ_a)_j da) + δ_ij (m + τ conv), P_ij = δ_ij − ν_i ν_j.
+        uu0 += visc * ((vec3<REAL>(1.0, 0.0, 0.0) - nu.x * nu) * s + gb.x * ga * da)
+            + vec3<REAL>(diag, 0.0, 0.0);
+        uu1 += visc * ((vec3<REAL>(0.0, 1.0, 0.0) - nu.y * nu) * s + gb.y * ga * da)
+            + vec3<REAL>(0.0, diag, 0.0);
+        uu2 += visc * ((vec3<REAL>(0.0, 0.0, 1.0) - nu.z * nu) * s + gb.z * ga * da)
+            + vec3<REAL>(0.0, 0.0, diag);
+        // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
+        uh -= bend * (nu * s - pa * bgb - beta * m * nu);
+        let mnu = m * nu;
+        // (N): (Y·ν, h) − τ(u·ν, h).
+        hu -= tau * m * nu;
+        hy += mnu;
+        // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i).
+        yh += mnu;
+        yy += s;
     }
     let out = el * LOCAL_ENTRIES + (a * NL + b) * PAIR_ENTRIES;
-    for (var l = 0u; l < PAIR_ENTRIES; l++) {
-        element_matrix[out + l] = acc[l];
-    }
+    element_matrix[out + 0u] = uu0.x;
+    element_matrix[out + 1u] = uu0.y;
+    element_matrix[out + 2u] = uu0.z;
+    element_matrix[out + 3u] = uh.x;
+    element_matrix[out + 4u] = uu1.x;
+    element_matrix[out + 5u] = uu1.y;
+    element_matrix[out + 6u] = uu1.z;
+    element_matrix[out + 7u] = uh.y;
+    element_matrix[out + 8u] = uu2.x;
+    element_matrix[out + 9u] = uu2.y;
+    element_matrix[out + 10u] = uu2.z;
+    element_matrix[out + 11u] = uh.z;
+    element_matrix[out + 12u] = hu.x;
+    element_matrix[out + 13u] = hu.y;
+    element_matrix[out + 14u] = hu.z;
+    element_matrix[out + 15u] = hy.x;
+    element_matrix[out + 16u] = hy.y;
+    element_matrix[out + 17u] = hy.z;
+    element_matrix[out + 18u] = yh.x;
+    element_matrix[out + 19u] = yy;
+    element_matrix[out + 20u] = yh.y;
+    element_matrix[out + 21u] = yy;
+    element_matrix[out + 22u] = yh.z;
+    element_matrix[out + 23u] = yy;
 }
 
 fn pressure_pair(el: u32, a: u32, c: u32) {
@@ -128,18 +159,24 @@ fn node_loads(el: u32, a: u32) {
 }
 
 @compute @workgroup_size(ELEMENT_WORKGROUP_SIZE)
-fn element_step_main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let el = gid.x / ITEMS_PER_ELEMENT;
+fn element_step_main(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) lid: u32,
+) {
+    // One workgroup per element: the element index is uniform across the workgroup, so
+    // the per-point geometry loads are uniform (scalar/broadcast loads on every target).
+    let el = wg.x;
     if el >= chunk.n_elements {
         return;
     }
-    let item = gid.x % ITEMS_PER_ELEMENT;
-    if item < NL * NL {
-        node_pair(el, item / NL, item % NL);
-    } else if item < NL * NL + NL * NP {
-        let m = item - NL * NL;
-        pressure_pair(el, m / NP, m % NP);
-    } else {
-        node_loads(el, item - NL * NL - NL * NP);
+    for (var item = lid; item < ITEMS_PER_ELEMENT; item += ELEMENT_WORKGROUP_SIZE) {
+        if item < NL * NL {
+            node_pair(el, item / NL, item % NL);
+        } else if item < NL * NL + NL * NP {
+            let m = item - NL * NL;
+            pressure_pair(el, m / NP, m % NP);
+        } else {
+            node_loads(el, item - NL * NL - NL * NP);
+        }
     }
 }

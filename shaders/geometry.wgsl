@@ -3,7 +3,8 @@
 //
 // One invocation per (element, quadrature point) of the chunk. The invocation gathers the
 // element's P_k node positions X^n (and u^n, v^n) through the connectivity table and
-// writes one geometry record (layout GEO_* in common.wgsl).
+// writes one geometry record (layout GEO_* in common.wgsl), including the per-node
+// products the element kernel would otherwise form once per node pair.
 
 @group(0) @binding(0) var<uniform> chunk: Chunk;
 // cell → P_k node indices, NL per element (VTK order)
@@ -135,6 +136,18 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let dg = TAB_GRADS + 2u * (q * NL + j);
         let ga = tables[dg];
         let gb = tables[dg + 1u];
-        store3(rec + GEO_GRADS + 3u * j, ga * tc[0] + gb * tc[1]);
+        let gj = ga * tc[0] + gb * tc[1];
+        store3(rec + GEO_GRADS + 3u * j, gj);
+        // ∇_S φ_j · v^n (convection)
+        geometry[rec + GEO_GRAD_V + j] = dot3(gj, vq);
+        // B ∇_S φ_j, row by row as the CPU twin forms it.
+        store3(
+            rec + GEO_BGRADS + 3u * j,
+            vec3<REAL>(
+                b[0][0] * gj.x + b[0][1] * gj.y + b[0][2] * gj.z,
+                b[1][0] * gj.x + b[1][1] * gj.y + b[1][2] * gj.z,
+                b[2][0] * gj.x + b[2][1] * gj.y + b[2][2] * gj.z,
+            ),
+        );
     }
 }

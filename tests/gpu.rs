@@ -133,6 +133,8 @@ fn layout_constants_match_wgsl() {
                     as usize
             };
             assert_eq!(c("GEO_STRIDE"), geo::stride(sizes.nl));
+            assert_eq!(c("GEO_BGRADS"), geo::bgrads(sizes.nl));
+            assert_eq!(c("GEO_GRAD_V"), geo::grad_v(sizes.nl));
             for (name, v) in [
                 ("GEO_X", geo::X),
                 ("GEO_T1", geo::T1),

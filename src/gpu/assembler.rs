@@ -9,10 +9,7 @@
 //! buffers are copied into one readback buffer laid out `[matrix | rhs | rhs_λ | status]`.
 
 use super::context::{lock, ErrorSink, GpuContext};
-use super::layout::{
-    self, geo, ChunkInfo, StepParamsF32, StepParamsF64, ELEMENT_WORKGROUP_SIZE,
-    GEOMETRY_WORKGROUP_SIZE,
-};
+use super::layout::{self, geo, ChunkInfo, StepParamsF32, StepParamsF64, GEOMETRY_WORKGROUP_SIZE};
 use super::shaders::{self, ElementSizes, Kernel};
 use super::{GpuError, Precision};
 use crate::assembly::scalar::DegenerateElement;
@@ -199,7 +196,6 @@ impl GpuAssembler {
         let limits = device.limits();
         let s = precision.size();
         let stride = geo::stride(nl);
-        let items = layout::items_per_element(sizes);
 
         // Chunk capacity from the binding limit and the dispatch limit.
         let max_bind = limits
@@ -208,8 +204,8 @@ impl GpuAssembler {
         let per_element = (lm * s).max(sizes.nq * stride * s).max(ld * s) as u64;
         let max_groups = limits.max_compute_workgroups_per_dimension as usize;
         let by_bind = (max_bind / per_element) as usize;
-        let by_dispatch = (max_groups * ELEMENT_WORKGROUP_SIZE as usize / items)
-            .min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
+        // Element kernel: one workgroup per element; geometry: one invocation per point.
+        let by_dispatch = max_groups.min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
         let mut capacity = by_bind.min(by_dispatch) / CHUNK_QUANTUM * CHUNK_QUANTUM;
         capacity = capacity.min((max_chunk / CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
         if capacity == 0 {
@@ -262,10 +258,11 @@ impl GpuAssembler {
                 kernel: kernel.file_name(),
                 message,
             })?;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            let desc = wgpu::ShaderModuleDescriptor {
                 label: Some(kernel.file_name()),
                 source: wgpu::ShaderSource::Wgsl(source.text.into()),
-            });
+            };
+            let module = device.create_shader_module(desc);
             pipelines.push(
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(kernel.entry_point()),
@@ -526,7 +523,6 @@ impl GpuAssembler {
             }
         }
 
-        let items = layout::items_per_element(self.sizes) as u32;
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -546,9 +542,10 @@ impl GpuAssembler {
                     1,
                     1,
                 );
+                // One workgroup per element.
                 pass.set_pipeline(&self.element_pipeline);
                 pass.set_bind_group(0, &c.element, &[]);
-                pass.dispatch_workgroups((n * items).div_ceil(ELEMENT_WORKGROUP_SIZE), 1, 1);
+                pass.dispatch_workgroups(n, 1, 1);
             }
         }
         let mut offset = 0;

@@ -9,9 +9,11 @@ use super::shaders::ElementSizes;
 use crate::fe::geometry::ReferenceElement;
 use bytemuck::{Pod, Zeroable};
 
-/// Invocations per workgroup of `geometry_main` (WGSL `GEOMETRY_WORKGROUP_SIZE`).
+/// Invocations per workgroup of `geometry_main` (WGSL `GEOMETRY_WORKGROUP_SIZE`); one
+/// invocation per (element, quadrature point).
 pub const GEOMETRY_WORKGROUP_SIZE: u32 = 64;
-/// Invocations per workgroup of `element_step_main` (WGSL `ELEMENT_WORKGROUP_SIZE`).
+/// Invocations per workgroup of `element_step_main` (WGSL `ELEMENT_WORKGROUP_SIZE`); one
+/// workgroup per element, the invocations take its work items in turn.
 pub const ELEMENT_WORKGROUP_SIZE: u32 = 64;
 
 /// Offsets within one geometry record (WGSL `GEO_*`), in REALs.
@@ -43,9 +45,19 @@ pub mod geo {
     /// ∇_S φ_j (3 per node).
     pub const GRADS: usize = 42;
 
+    /// B ∇_S φ_j (3 per node), at `bgrads(nl)`.
+    pub const fn bgrads(nl: usize) -> usize {
+        GRADS + 3 * nl
+    }
+
+    /// ∇_S φ_j · v^n (1 per node), at `grad_v(nl)`.
+    pub const fn grad_v(nl: usize) -> usize {
+        GRADS + 6 * nl
+    }
+
     /// Record length for `nl` P_k nodes (WGSL `GEO_STRIDE`).
     pub const fn stride(nl: usize) -> usize {
-        GRADS + 3 * nl
+        GRADS + 7 * nl
     }
 }
 

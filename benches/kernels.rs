@@ -138,7 +138,7 @@ fn main() {
                     b.iter_custom(|iters| {
                         let t0 = Instant::now();
                         for _ in 0..iters {
-                            pool.install(|| cpu.assemble(&s.nodes, &u, &v, &params))
+                            pool.install(|| cpu.assemble(&s.nodes, &u, &v, params))
                                 .expect("CPU twin");
                         }
                         let dt = t0.elapsed();
@@ -175,7 +175,7 @@ fn main() {
                         b.iter_custom(|iters| {
                             let t0 = Instant::now();
                             for _ in 0..iters {
-                                gpu.assemble(&s.nodes, &u, &v, &params)
+                                gpu.assemble(&s.nodes, &u, &v, params)
                                     .expect("GPU assemble");
                             }
                             let dt = t0.elapsed();

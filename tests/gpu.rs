@@ -240,7 +240,7 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
     };
     let (u, v) = fields(surface, params.tau);
     let mut cpu = CpuTwinAssembler::new(&re, &surface.velocity.cells);
-    cpu.assemble(&surface.nodes, &u, &v, &params).unwrap();
+    cpu.assemble(&surface.nodes, &u, &v, params).unwrap();
     for precision in precisions(ctx) {
         let mut gpu = GpuAssembler::with_chunk_limit(
             ctx,
@@ -253,7 +253,7 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
         .unwrap();
         // Twice: the second call reuses every buffer and must give the same answer.
         for pass in 0..2 {
-            gpu.assemble(&surface.nodes, &u, &v, &params).unwrap();
+            gpu.assemble(&surface.nodes, &u, &v, params).unwrap();
             let e = max_element_errors(&gpu, &cpu, step.len(), step.local_dofs());
             let tol = match precision {
                 Precision::F64 => 1e-12,
@@ -324,7 +324,7 @@ fn gpu_reports_degenerate_elements() {
     };
     let precision = precisions(&ctx)[0];
     let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();
-    match gpu.assemble(&s.nodes, &zero, &zero, &params) {
+    match gpu.assemble(&s.nodes, &zero, &zero, params) {
         Err(GpuError::Degenerate(d)) => {
             assert!(d.element <= 3, "element {}", d.element);
         }
@@ -332,7 +332,7 @@ fn gpu_reports_degenerate_elements() {
     }
     // Wrong input lengths are errors, not panics.
     assert!(matches!(
-        gpu.assemble(&s.nodes[1..], &zero, &zero, &params),
+        gpu.assemble(&s.nodes[1..], &zero, &zero, params),
         Err(GpuError::InputLength { .. })
     ));
 }
@@ -346,4 +346,76 @@ fn unknown_adapter_is_an_error_listing_the_adapters() {
         Err(e) => panic!("unexpected error {e}"),
         Ok(_) => panic!("matched a nonexistent adapter"),
     }
+}
+
+/// End to end as `Stepper::assemble` will use it: v from `relative_velocity`, GPU element
+/// arrays scattered through the Stepper's own pattern and dof map give the Stepper's CPU
+/// A^n, r^n and b_λ.
+#[test]
+fn gpu_element_arrays_scatter_to_the_stepper_system() {
+    use fds_gpu::gpu::relative_velocity;
+    use fds_gpu::scheme::step::{State, StepParams, Stepper};
+    let Some(ctx) = context() else { return };
+    let s = Surface::new("p", icosphere(2), 2, Some(ExactSurface::PerturbedSphere));
+    let params = StepParams {
+        tau: 1e-3,
+        re: 1.0,
+        be: 2.0,
+        volume_constraint: true,
+    };
+    let (u, _) = fields(&s, params.tau);
+    let n = s.velocity.n_nodes;
+    let state = State {
+        u,
+        y: s.nodes
+            .iter()
+            .map(|x| [1e-4 * x[2], 0.0, -2e-4 * x[0]])
+            .collect(),
+        h: vec![0.0; n],
+        p: vec![0.0; s.pressure.n_nodes],
+        ..Default::default()
+    };
+    let mut stepper = Stepper::new(&s, params).unwrap();
+    stepper.assemble(&s, &state).unwrap();
+    let mut v = Vec::new();
+    relative_velocity(&state.u, &state.y, params.tau, &mut v);
+    let kp = KernelParams {
+        tau: params.tau,
+        re: params.re,
+        be: params.be,
+        convection: true,
+    };
+    for precision in precisions(&ctx) {
+        let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();
+        gpu.assemble(&s.nodes, &state.u, &v, kp).unwrap();
+        let mut values = vec![0.0; stepper.pattern.nnz()];
+        stepper.pattern.scatter(gpu.element_matrix(), &mut values);
+        let nu = stepper.n_unknowns();
+        let mut rhs = vec![0.0; 2 * nu];
+        for ((d, a), b) in stepper
+            .dofs
+            .iter()
+            .zip(gpu.element_rhs())
+            .zip(gpu.element_rhs_lambda())
+        {
+            rhs[*d as usize] += a;
+            rhs[nu + *d as usize] += b;
+        }
+        let ev = rel_frobenius(&values, &stepper.values);
+        let er = rel_frobenius(&rhs[..nu], &stepper.rhs[..nu]);
+        let el = rel_frobenius(&rhs[nu..], &stepper.rhs[nu..]);
+        println!("Stepper system {precision}: A {ev:.2e}, r {er:.2e}, b_λ {el:.2e}");
+        let tol = match precision {
+            Precision::F64 => 1e-13,
+            Precision::F32 => 1e-5,
+        };
+        assert!(ev <= tol && er <= tol && el <= tol, "{ev:e} {er:e} {el:e}");
+    }
+}
+
+#[test]
+fn assembler_is_send() {
+    fn send<T: Send>() {}
+    send::<GpuAssembler>();
+    send::<GpuContext>();
 }

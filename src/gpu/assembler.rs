@@ -104,12 +104,32 @@ fn read_reals(bytes: &[u8], precision: Precision, out: &mut [f64]) {
                 }
             }
         },
-        Precision::F32 => {
-            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
-                *o = f64::from(f32::from_ne_bytes([c[0], c[1], c[2], c[3]]));
+        Precision::F32 => match bytemuck::try_cast_slice::<u8, f32>(bytes) {
+            Ok(v) => {
+                for (o, &x) in out.iter_mut().zip(v) {
+                    *o = f64::from(x);
+                }
             }
-        }
+            Err(_) => {
+                for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+                    *o = f64::from(f32::from_ne_bytes([c[0], c[1], c[2], c[3]]));
+                }
+            }
+        },
     }
+}
+
+/// v^n = u^n − Y^n/τ at every node, formed exactly as `Stepper::assemble` forms it for the
+/// CPU twin (so both paths see bit-identical inputs); `out` is resized and reused.
+pub fn relative_velocity(u: &[Vec3], y: &[Vec3], tau: f64, out: &mut Vec<Vec3>) {
+    out.clear();
+    out.extend(u.iter().zip(y).map(|(ug, yg)| {
+        [
+            ug[0] - yg[0] / tau,
+            ug[1] - yg[1] / tau,
+            ug[2] - yg[2] / tau,
+        ]
+    }));
 }
 
 fn binding(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
@@ -478,7 +498,7 @@ impl GpuAssembler {
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
-        params: &KernelParams,
+        params: KernelParams,
     ) -> Result<(), GpuError> {
         for (what, got) in [("nodes", nodes.len()), ("u", u.len()), ("v", v.len())] {
             if got != self.n_nodes {
@@ -560,18 +580,34 @@ impl GpuAssembler {
         self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
             *lock_slot(&slot) = Some(r)
         });
-        self.device.poll(wgpu::PollType::wait_indefinitely())?;
-        self.check_sink()?;
+        if let Err(e) = self.device.poll(wgpu::PollType::wait_indefinitely()) {
+            // Cancel the pending map so the next call can map again.
+            self.readback.unmap();
+            return Err(e.into());
+        }
+        if let Err(e) = self.check_sink() {
+            self.readback.unmap();
+            return Err(e);
+        }
         match lock_slot(&self.map_slot).take() {
             Some(Ok(())) => {}
-            Some(Err(e)) => return Err(GpuError::Map(e.to_string())),
-            None => return Err(GpuError::Map("the map callback did not run".into())),
+            Some(Err(e)) => {
+                self.readback.unmap();
+                return Err(GpuError::Map(e.to_string()));
+            }
+            None => {
+                self.readback.unmap();
+                return Err(GpuError::Map("the map callback did not run".into()));
+            }
         }
         {
-            let view = self
-                .readback
-                .get_mapped_range(..)
-                .map_err(|e| GpuError::Map(e.to_string()))?;
+            let view = match self.readback.get_mapped_range(..) {
+                Ok(v) => v,
+                Err(e) => {
+                    self.readback.unmap();
+                    return Err(GpuError::Map(e.to_string()));
+                }
+            };
             let s = self.precision.size();
             let (m, r) = (self.elem_mat.len() * s, self.elem_rhs.len() * s);
             read_reals(&view[..m], self.precision, &mut self.elem_mat);

@@ -16,6 +16,10 @@ pub struct AdapterSummary {
     pub driver: String,
     /// Whether the adapter offers `SHADER_F64`.
     pub f64: bool,
+    /// A software rasterizer on the CPU (lavapipe/llvmpipe, WARP, SwiftShader): correct,
+    /// but slower than the CPU twin (see benches/kernels.rs), so `--backend auto` should
+    /// not prefer it.
+    pub software: bool,
 }
 
 impl AdapterSummary {
@@ -27,6 +31,7 @@ impl AdapterSummary {
             device_type: format!("{:?}", i.device_type),
             driver: format!("{} {}", i.driver, i.driver_info).trim().to_string(),
             f64: adapter.features().contains(wgpu::Features::SHADER_F64),
+            software: i.device_type == wgpu::DeviceType::Cpu,
         }
     }
 }

@@ -40,7 +40,7 @@ impl CpuTwinAssembler {
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
-        params: &KernelParams,
+        params: KernelParams,
     ) -> Result<(), DegenerateElement> {
         let (lm, ld, nl) = (self.layout.len(), self.layout.local_dofs(), self.layout.nl);
         let (re, layout, cells) = (&self.re, &self.layout, &self.cells);
@@ -62,7 +62,7 @@ impl CpuTwinAssembler {
                     step_element(
                         re,
                         layout,
-                        params,
+                        &params,
                         e,
                         xs,
                         us,

@@ -19,7 +19,7 @@ pub mod cpu_twin;
 pub mod layout;
 pub mod shaders;
 
-pub use assembler::GpuAssembler;
+pub use assembler::{relative_velocity, GpuAssembler};
 pub use context::{AdapterSummary, GpuContext};
 pub use cpu_twin::CpuTwinAssembler;
 
@@ -49,6 +49,19 @@ impl Precision {
         match self {
             Precision::F64 => "f64",
             Precision::F32 => "f32",
+        }
+    }
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+
+    /// "f64" or "f32" (case-insensitive; "double"/"single" too).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "f64" | "double" => Ok(Precision::F64),
+            "f32" | "single" => Ok(Precision::F32),
+            _ => Err(format!("unknown precision {s:?} (expected f64 or f32)")),
         }
     }
 }

@@ -9,10 +9,7 @@
 //! buffers are copied into one readback buffer laid out `[matrix | rhs | rhs_λ | status]`.
 
 use super::context::{lock, ErrorSink, GpuContext};
-use super::layout::{
-    self, geo, ChunkInfo, StepParamsF32, StepParamsF64, ELEMENT_WORKGROUP_SIZE,
-    GEOMETRY_WORKGROUP_SIZE,
-};
+use super::layout::{self, geo, ChunkInfo, StepParamsF32, StepParamsF64, GEOMETRY_WORKGROUP_SIZE};
 use super::shaders::{self, ElementSizes, Kernel};
 use super::{GpuError, Precision};
 use crate::assembly::scalar::DegenerateElement;
@@ -107,12 +104,32 @@ fn read_reals(bytes: &[u8], precision: Precision, out: &mut [f64]) {
                 }
             }
         },
-        Precision::F32 => {
-            for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
-                *o = f64::from(f32::from_ne_bytes([c[0], c[1], c[2], c[3]]));
+        Precision::F32 => match bytemuck::try_cast_slice::<u8, f32>(bytes) {
+            Ok(v) => {
+                for (o, &x) in out.iter_mut().zip(v) {
+                    *o = f64::from(x);
+                }
             }
-        }
+            Err(_) => {
+                for (o, c) in out.iter_mut().zip(bytes.chunks_exact(4)) {
+                    *o = f64::from(f32::from_ne_bytes([c[0], c[1], c[2], c[3]]));
+                }
+            }
+        },
     }
+}
+
+/// v^n = u^n − Y^n/τ at every node, formed exactly as `Stepper::assemble` forms it for the
+/// CPU twin (so both paths see bit-identical inputs); `out` is resized and reused.
+pub fn relative_velocity(u: &[Vec3], y: &[Vec3], tau: f64, out: &mut Vec<Vec3>) {
+    out.clear();
+    out.extend(u.iter().zip(y).map(|(ug, yg)| {
+        [
+            ug[0] - yg[0] / tau,
+            ug[1] - yg[1] / tau,
+            ug[2] - yg[2] / tau,
+        ]
+    }));
 }
 
 fn binding(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
@@ -199,7 +216,6 @@ impl GpuAssembler {
         let limits = device.limits();
         let s = precision.size();
         let stride = geo::stride(nl);
-        let items = layout::items_per_element(sizes);
 
         // Chunk capacity from the binding limit and the dispatch limit.
         let max_bind = limits
@@ -208,8 +224,8 @@ impl GpuAssembler {
         let per_element = (lm * s).max(sizes.nq * stride * s).max(ld * s) as u64;
         let max_groups = limits.max_compute_workgroups_per_dimension as usize;
         let by_bind = (max_bind / per_element) as usize;
-        let by_dispatch = (max_groups * ELEMENT_WORKGROUP_SIZE as usize / items)
-            .min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
+        // Element kernel: one workgroup per element; geometry: one invocation per point.
+        let by_dispatch = max_groups.min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
         let mut capacity = by_bind.min(by_dispatch) / CHUNK_QUANTUM * CHUNK_QUANTUM;
         capacity = capacity.min((max_chunk / CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
         if capacity == 0 {
@@ -262,10 +278,11 @@ impl GpuAssembler {
                 kernel: kernel.file_name(),
                 message,
             })?;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            let desc = wgpu::ShaderModuleDescriptor {
                 label: Some(kernel.file_name()),
                 source: wgpu::ShaderSource::Wgsl(source.text.into()),
-            });
+            };
+            let module = device.create_shader_module(desc);
             pipelines.push(
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                     label: Some(kernel.entry_point()),
@@ -481,7 +498,7 @@ impl GpuAssembler {
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
-        params: &KernelParams,
+        params: KernelParams,
     ) -> Result<(), GpuError> {
         for (what, got) in [("nodes", nodes.len()), ("u", u.len()), ("v", v.len())] {
             if got != self.n_nodes {
@@ -526,7 +543,6 @@ impl GpuAssembler {
             }
         }
 
-        let items = layout::items_per_element(self.sizes) as u32;
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -546,9 +562,10 @@ impl GpuAssembler {
                     1,
                     1,
                 );
+                // One workgroup per element.
                 pass.set_pipeline(&self.element_pipeline);
                 pass.set_bind_group(0, &c.element, &[]);
-                pass.dispatch_workgroups((n * items).div_ceil(ELEMENT_WORKGROUP_SIZE), 1, 1);
+                pass.dispatch_workgroups(n, 1, 1);
             }
         }
         let mut offset = 0;
@@ -563,18 +580,34 @@ impl GpuAssembler {
         self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
             *lock_slot(&slot) = Some(r)
         });
-        self.device.poll(wgpu::PollType::wait_indefinitely())?;
-        self.check_sink()?;
+        if let Err(e) = self.device.poll(wgpu::PollType::wait_indefinitely()) {
+            // Cancel the pending map so the next call can map again.
+            self.readback.unmap();
+            return Err(e.into());
+        }
+        if let Err(e) = self.check_sink() {
+            self.readback.unmap();
+            return Err(e);
+        }
         match lock_slot(&self.map_slot).take() {
             Some(Ok(())) => {}
-            Some(Err(e)) => return Err(GpuError::Map(e.to_string())),
-            None => return Err(GpuError::Map("the map callback did not run".into())),
+            Some(Err(e)) => {
+                self.readback.unmap();
+                return Err(GpuError::Map(e.to_string()));
+            }
+            None => {
+                self.readback.unmap();
+                return Err(GpuError::Map("the map callback did not run".into()));
+            }
         }
         {
-            let view = self
-                .readback
-                .get_mapped_range(..)
-                .map_err(|e| GpuError::Map(e.to_string()))?;
+            let view = match self.readback.get_mapped_range(..) {
+                Ok(v) => v,
+                Err(e) => {
+                    self.readback.unmap();
+                    return Err(GpuError::Map(e.to_string()));
+                }
+            };
             let s = self.precision.size();
             let (m, r) = (self.elem_mat.len() * s, self.elem_rhs.len() * s);
             read_reals(&view[..m], self.precision, &mut self.elem_mat);

@@ -81,6 +81,13 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let timeout = env_f64("FDS_BENCH_TIMEOUT", 600.0);
     let mem_limit = env_f64("FDS_BENCH_MEM_GIB", 20.0) * (1u64 << 30) as f64;
     let steps = env_f64("FDS_BENCH_STEPS", 50.0) as usize;
+    let pivot = std::env::var("FDS_BENCH_PIVOT")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok());
+    let label = match pivot {
+        Some(t) => format!("{kind}@{t}"),
+        None => kind.to_string(),
+    };
     let t_start = Instant::now();
     let (surface, _) = load_surface(mesh, k)?;
     let state = rest_state(&surface, k)?;
@@ -91,12 +98,12 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let n = stepper.n_unknowns();
     let nnz = stepper.pattern.nnz();
     let mut out = json!({
-        "mesh": mesh, "k": k, "backend": kind.to_string(), "unknowns": n, "nnz": nnz,
+        "mesh": mesh, "k": k, "backend": label, "unknowns": n, "nnz": nnz,
         "assembly_s": assembly_s,
     });
 
     let t = Instant::now();
-    let mut be = SolverBackend::new(kind, stepper.pattern.symbolic())?;
+    let mut be = SolverBackend::with_pivot_threshold(kind, stepper.pattern.symbolic(), pivot)?;
     let symbolic_s = t.elapsed().as_secs_f64();
     let st = be.stats();
     out["symbolic_s"] = json!(symbolic_s);
@@ -156,6 +163,7 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let cfg = SolverConfig {
         kind,
         reuse: Some(ReuseOptions::default()),
+        pivot_threshold: pivot,
     };
     let mut stepper = Stepper::with_solver(&surface, params(), cfg)?;
     let t = Instant::now();

@@ -212,6 +212,7 @@ fn gmres_with_an_old_lu_matches_a_fresh_direct_solve_on_random_saddles() {
                 SolverConfig {
                     kind,
                     reuse: Some(ReuseOptions::default()),
+                    ..SolverConfig::default()
                 },
             )
             .expect("symbolic");
@@ -246,6 +247,7 @@ fn reuse_refactors_past_the_threshold_and_on_failure() {
     let cfg = SolverConfig {
         kind: SolverKind::Faer,
         reuse: Some(opts),
+        ..SolverConfig::default()
     };
     let mut rs = ReusingSolver::new(s.clone(), cfg).expect("symbolic");
     rs.factor(&v0).unwrap();
@@ -279,6 +281,7 @@ fn reuse_refactors_past_the_threshold_and_on_failure() {
         SolverConfig {
             kind: SolverKind::Faer,
             reuse: Some(tight),
+            ..SolverConfig::default()
         },
     )
     .unwrap();
@@ -334,6 +337,7 @@ fn gmres_with_an_old_lu_matches_a_fresh_direct_solve_on_a_step_matrix() {
                 SolverConfig {
                     kind,
                     reuse: Some(ReuseOptions::default()),
+                    ..SolverConfig::default()
                 },
             )
             .expect("symbolic");
@@ -389,6 +393,7 @@ fn steps_with_reuse_follow_steps_with_fresh_factorizations() {
         SolverConfig {
             kind: SolverKind::Faer,
             reuse: Some(ReuseOptions::default()),
+            ..SolverConfig::default()
         },
     )
     .unwrap();

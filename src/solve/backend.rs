@@ -17,8 +17,8 @@ pub enum SolverKind {
     /// faer's supernodal LU, columns ordered by METIS nested dissection on A + Aᵀ
     /// (`faer-metis`; METIS is built from source by the `metis-sys` crate).
     FaerMetis,
-    /// UMFPACK (SuiteSparse) through `russell_sparse`, METIS ordering (`umfpack`; cargo
-    /// feature `umfpack`).
+    /// UMFPACK (SuiteSparse), symmetric strategy, METIS ordering (`umfpack`; cargo feature
+    /// `umfpack`).
     Umfpack,
     /// UMFPACK with its default ordering, AMD on the symmetric strategy (`umfpack-amd`;
     /// cargo feature `umfpack`).
@@ -134,6 +134,25 @@ impl SolverBackend {
         kind: SolverKind,
         structure: SymbolicSparseColMat<usize>,
     ) -> Result<Self, SolveError> {
+        Self::with_pivot_threshold(kind, structure, None)
+    }
+
+    /// As [`SolverBackend::new`], with a diagonal pivot threshold for the backends that do
+    /// threshold pivoting (UMFPACK: its symmetric pivot tolerance, default 0.001). faer
+    /// ignores it: its supernodal LU pivots by largest magnitude inside a structure fixed
+    /// by the symbolic analysis, so the threshold could not change its fill anyway.
+    pub fn with_pivot_threshold(
+        kind: SolverKind,
+        structure: SymbolicSparseColMat<usize>,
+        pivot_threshold: Option<f64>,
+    ) -> Result<Self, SolveError> {
+        if let Some(t) = pivot_threshold {
+            if !(0.0..=1.0).contains(&t) {
+                return Err(SolveError::Symbolic(format!(
+                    "pivot threshold {t} is not in [0, 1]"
+                )));
+            }
+        }
         if let Some(o) = kind.faer_ordering() {
             return Ok(Self {
                 kind,
@@ -145,12 +164,16 @@ impl SolverBackend {
             let metis = kind == SolverKind::Umfpack;
             Ok(Self {
                 kind,
-                inner: Inner::Umfpack(super::umfpack::UmfpackSolver::new(structure, metis)?),
+                inner: Inner::Umfpack(super::umfpack::UmfpackSolver::new(
+                    structure,
+                    metis,
+                    pivot_threshold,
+                )?),
             })
         }
         #[cfg(not(feature = "umfpack"))]
         {
-            drop(structure);
+            drop((structure, pivot_threshold));
             Err(SolveError::Unavailable {
                 kind,
                 feature: kind.feature().unwrap_or("umfpack"),
@@ -208,10 +231,10 @@ impl SolverBackend {
                 fill_is_bound: true,
             },
             #[cfg(feature = "umfpack")]
-            Inner::Umfpack(_) => FactorStats {
+            Inner::Umfpack(u) => FactorStats {
                 n,
                 nnz,
-                fill: None,
+                fill: u.fill(),
                 fill_is_bound: false,
             },
         }

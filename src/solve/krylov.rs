@@ -57,6 +57,9 @@ pub struct SolverConfig {
     /// `None`: a fresh factorization every step and plain direct solves (bit-for-bit what
     /// the backend gives). `Some`: reuse the LU as a GMRES preconditioner.
     pub reuse: Option<ReuseOptions>,
+    /// Diagonal pivot threshold for backends with threshold pivoting (see
+    /// [`SolverBackend::with_pivot_threshold`]); `None`: the backend's default.
+    pub pivot_threshold: Option<f64>,
 }
 
 /// What one right-hand side's solve did.
@@ -138,7 +141,8 @@ impl ReusingSolver {
         let col_ptr = s.col_ptr()[..=n].to_vec();
         let nnz = col_ptr[n];
         let row_idx = s.row_idx()[..nnz].to_vec();
-        let backend = SolverBackend::new(config.kind, structure)?;
+        let backend =
+            SolverBackend::with_pivot_threshold(config.kind, structure, config.pivot_threshold)?;
         if let Some(o) = config.reuse {
             if o.restart == 0 || o.tol.is_nan() || o.tol <= 0.0 {
                 return Err(SolveError::Numeric(

@@ -1,99 +1,297 @@
-//! UMFPACK (SuiteSparse) through the `russell_sparse` bindings (cargo feature `umfpack`;
-//! needs Debian's `libsuitesparse-dev`, and `libopenblas0` for fast dense kernels).
+//! UMFPACK (SuiteSparse) through its C API (cargo feature `umfpack`; needs Debian's
+//! `libsuitesparse-dev`, and `libopenblas0` for fast dense kernels).
 //!
-//! The matrix is handed over once as a COO list in the CSC order of the bound pattern, so a
-//! numeric factorization only copies the step's values into it. UMFPACK picks its symmetric
-//! strategy for this structurally symmetric matrix (diagonal preference with its default
-//! symmetric pivot tolerance 0.001), which is what keeps the fill near the ordering's
-//! prediction; `russell_sparse` exposes neither the pivot tolerances nor the factor sizes.
+//! The binding is the handful of `umfpack_dl_*` functions used here, declared by hand:
+//! `russell_sparse` (the maintained Rust binding) was tried first, but it hides the three
+//! controls this matrix needs (iterative refinement, which doubles the cost of every solve
+//! inside GMRES; the pivot tolerances; and the factor sizes in `Info`).
+//!
+//! UMFPACK is run with its symmetric strategy (ordering of A + Aᵀ, diagonal pivots
+//! preferred while |a_jj| ≥ tol · max|a_ij| in the column, `tol` = 0.001 by default), which
+//! keeps the fill near the ordering's prediction; the ordering is METIS nested dissection
+//! or AMD.
 
 use super::SolveError;
 use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
-use russell_lab::Vector;
-use russell_sparse::{CooMatrix, LinSolParams, LinSolTrait, Ordering, SolverUMFPACK, Sym};
+use std::ffi::c_void;
+use std::ptr;
 
-fn err(message: &str) -> SolveError {
+type Long = i64;
+
+const UMFPACK_CONTROL: usize = 20;
+const UMFPACK_INFO: usize = 90;
+const UMFPACK_PRL: usize = 0;
+const UMFPACK_PIVOT_TOLERANCE: usize = 3;
+const UMFPACK_STRATEGY: usize = 5;
+const UMFPACK_IRSTEP: usize = 7;
+const UMFPACK_ORDERING: usize = 10;
+const UMFPACK_SYM_PIVOT_TOLERANCE: usize = 15;
+const UMFPACK_STRATEGY_SYMMETRIC: f64 = 3.0;
+const UMFPACK_ORDERING_AMD: f64 = 1.0;
+const UMFPACK_ORDERING_METIS: f64 = 3.0;
+const UMFPACK_A: Long = 0;
+const UMFPACK_OK: Long = 0;
+const UMFPACK_WARNING_SINGULAR_MATRIX: Long = 1;
+
+#[link(name = "umfpack")]
+extern "C" {
+    fn umfpack_dl_defaults(control: *mut f64);
+    fn umfpack_dl_symbolic(
+        n_row: Long,
+        n_col: Long,
+        ap: *const Long,
+        ai: *const Long,
+        ax: *const f64,
+        symbolic: *mut *mut c_void,
+        control: *const f64,
+        info: *mut f64,
+    ) -> Long;
+    fn umfpack_dl_numeric(
+        ap: *const Long,
+        ai: *const Long,
+        ax: *const f64,
+        symbolic: *mut c_void,
+        numeric: *mut *mut c_void,
+        control: *const f64,
+        info: *mut f64,
+    ) -> Long;
+    fn umfpack_dl_wsolve(
+        sys: Long,
+        ap: *const Long,
+        ai: *const Long,
+        ax: *const f64,
+        x: *mut f64,
+        b: *const f64,
+        numeric: *mut c_void,
+        control: *const f64,
+        info: *mut f64,
+        wi: *mut Long,
+        w: *mut f64,
+    ) -> Long;
+    fn umfpack_dl_get_lunz(
+        lnz: *mut Long,
+        unz: *mut Long,
+        n_row: *mut Long,
+        n_col: *mut Long,
+        nz_udiag: *mut Long,
+        numeric: *mut c_void,
+    ) -> Long;
+    fn umfpack_dl_free_symbolic(symbolic: *mut *mut c_void);
+    fn umfpack_dl_free_numeric(numeric: *mut *mut c_void);
+}
+
+fn status_err(what: &str, status: Long) -> SolveError {
+    let message = match status {
+        -1 => "out of memory".to_string(),
+        UMFPACK_WARNING_SINGULAR_MATRIX => "singular matrix (zero pivot)".to_string(),
+        s => format!("status {s}"),
+    };
     SolveError::Backend {
         backend: "UMFPACK",
-        message: message.to_string(),
+        message: format!("{what}: {message}"),
     }
 }
 
-/// UMFPACK bound to one pattern.
+/// UMFPACK bound to one pattern: symbolic analysis at construction, numeric factorization
+/// per step.
 pub struct UmfpackSolver {
     structure: SymbolicSparseColMat<usize>,
-    coo: CooMatrix,
-    solver: SolverUMFPACK,
-    params: Option<LinSolParams>,
-    x: Vector,
-    b: Vector,
-    factored: bool,
+    ap: Vec<Long>,
+    ai: Vec<Long>,
+    ax: Vec<f64>,
+    control: [f64; UMFPACK_CONTROL],
+    info: [f64; UMFPACK_INFO],
+    symbolic: *mut c_void,
+    numeric: *mut c_void,
+    wi: Vec<Long>,
+    w: Vec<f64>,
+    x: Vec<f64>,
+    lu_nnz: Option<usize>,
+}
+
+// SAFETY: the Symbolic and Numeric objects are heap data owned by this value alone; UMFPACK
+// keeps no thread-local state, so moving them to another thread is sound.
+unsafe impl Send for UmfpackSolver {}
+
+impl Drop for UmfpackSolver {
+    fn drop(&mut self) {
+        // SAFETY: both pointers are null or objects UMFPACK allocated for this value.
+        unsafe {
+            if !self.numeric.is_null() {
+                umfpack_dl_free_numeric(&mut self.numeric);
+            }
+            if !self.symbolic.is_null() {
+                umfpack_dl_free_symbolic(&mut self.symbolic);
+            }
+        }
+    }
 }
 
 impl UmfpackSolver {
-    /// Prepares UMFPACK for this pattern; the symbolic analysis runs with the first
-    /// factorization (UMFPACK's symbolic step reads the values).
-    pub fn new(structure: SymbolicSparseColMat<usize>, metis: bool) -> Result<Self, SolveError> {
+    /// Symbolic analysis (ordering: METIS if `metis`, else AMD). `sym_pivot_tolerance`
+    /// overrides UMFPACK's diagonal pivot tolerance (default 0.001; 1 is full partial
+    /// pivoting within the column).
+    pub fn new(
+        structure: SymbolicSparseColMat<usize>,
+        metis: bool,
+        sym_pivot_tolerance: Option<f64>,
+    ) -> Result<Self, SolveError> {
         let n = structure.nrows();
         let s = structure.as_ref();
         let nnz = s.compute_nnz();
-        let mut coo = CooMatrix::new(n, n, nnz, Sym::No).map_err(err)?;
-        for j in 0..n {
-            for &i in s.row_idx_of_col_raw(j) {
-                // A structural placeholder: `factor` overwrites every value.
-                coo.put(i, j, 1.0).map_err(err)?;
-            }
-        }
-        let mut params = LinSolParams::new();
-        params.ordering = if metis {
-            Ordering::Metis
+        let too_big = |_| SolveError::Symbolic("index does not fit UMFPACK's 64-bit".into());
+        let ap = s.col_ptr()[..=n]
+            .iter()
+            .map(|&v| Long::try_from(v).map_err(too_big))
+            .collect::<Result<Vec<_>, _>>()?;
+        let ai = s.row_idx()[..nnz]
+            .iter()
+            .map(|&v| Long::try_from(v).map_err(too_big))
+            .collect::<Result<Vec<_>, _>>()?;
+        let nl = Long::try_from(n).map_err(too_big)?;
+        let mut control = [0.0; UMFPACK_CONTROL];
+        // SAFETY: `control` has UMFPACK_CONTROL entries.
+        unsafe { umfpack_dl_defaults(control.as_mut_ptr()) };
+        control[UMFPACK_PRL] = 0.0;
+        control[UMFPACK_STRATEGY] = UMFPACK_STRATEGY_SYMMETRIC;
+        control[UMFPACK_ORDERING] = if metis {
+            UMFPACK_ORDERING_METIS
         } else {
-            Ordering::Auto
+            UMFPACK_ORDERING_AMD
         };
-        Ok(Self {
+        // No iterative refinement: the reusing solver checks residuals itself, and the
+        // direct residuals are ~1e−15 without it.
+        control[UMFPACK_IRSTEP] = 0.0;
+        if let Some(t) = sym_pivot_tolerance {
+            control[UMFPACK_SYM_PIVOT_TOLERANCE] = t;
+            control[UMFPACK_PIVOT_TOLERANCE] = control[UMFPACK_PIVOT_TOLERANCE].max(t);
+        }
+        let mut this = Self {
             structure,
-            coo,
-            solver: SolverUMFPACK::new().map_err(err)?,
-            params: Some(params),
-            x: Vector::new(n),
-            b: Vector::new(n),
-            factored: false,
-        })
+            ap,
+            ai,
+            ax: vec![0.0; nnz],
+            control,
+            info: [0.0; UMFPACK_INFO],
+            symbolic: ptr::null_mut(),
+            numeric: ptr::null_mut(),
+            wi: vec![0; n],
+            w: vec![0.0; 5 * n],
+            x: vec![0.0; n],
+            lu_nnz: None,
+        };
+        // SAFETY: ap (n + 1), ai (nnz) describe a valid n × n CSC pattern with sorted
+        // rows; a null Ax is allowed (pattern-only analysis); symbolic receives a new
+        // object; control and info have their documented sizes.
+        let status = unsafe {
+            umfpack_dl_symbolic(
+                nl,
+                nl,
+                this.ap.as_ptr(),
+                this.ai.as_ptr(),
+                ptr::null(),
+                &mut this.symbolic,
+                this.control.as_ptr(),
+                this.info.as_mut_ptr(),
+            )
+        };
+        if status != UMFPACK_OK {
+            return Err(status_err("symbolic", status));
+        }
+        Ok(this)
     }
 
-    /// Numeric factorization (symbolic too, the first time).
+    /// Numeric factorization.
     pub fn factor(&mut self, values: &[f64]) -> Result<(), SolveError> {
-        let dst = self.coo.get_values_mut();
-        if dst.len() != values.len() {
-            return Err(err("value count differs from the pattern"));
+        if values.len() != self.ax.len() {
+            return Err(SolveError::Numeric(format!(
+                "{} values for a pattern of {} entries",
+                values.len(),
+                self.ax.len()
+            )));
         }
-        dst.copy_from_slice(values);
-        self.factored = false;
-        // russell takes the parameters with the first call only.
-        self.solver
-            .preprocess(&self.coo, self.params.take())
-            .map_err(err)?;
-        self.factored = true;
+        self.ax.copy_from_slice(values);
+        self.lu_nnz = None;
+        // SAFETY: the old Numeric (if any) is ours; the new one is built from the arrays
+        // the Symbolic object was analysed with.
+        let status = unsafe {
+            if !self.numeric.is_null() {
+                umfpack_dl_free_numeric(&mut self.numeric);
+            }
+            umfpack_dl_numeric(
+                self.ap.as_ptr(),
+                self.ai.as_ptr(),
+                self.ax.as_ptr(),
+                self.symbolic,
+                &mut self.numeric,
+                self.control.as_ptr(),
+                self.info.as_mut_ptr(),
+            )
+        };
+        if status != UMFPACK_OK {
+            // SAFETY: as above; a failed factorization leaves no usable Numeric.
+            unsafe {
+                if !self.numeric.is_null() {
+                    umfpack_dl_free_numeric(&mut self.numeric);
+                }
+            }
+            self.numeric = ptr::null_mut();
+            return Err(status_err("numeric", status));
+        }
+        let (mut lnz, mut unz, mut nr, mut nc, mut nzd) = (0, 0, 0, 0, 0);
+        // SAFETY: `numeric` is a valid Numeric object.
+        let st = unsafe {
+            umfpack_dl_get_lunz(&mut lnz, &mut unz, &mut nr, &mut nc, &mut nzd, self.numeric)
+        };
+        if st == UMFPACK_OK {
+            // L has a unit diagonal, U holds the pivots: L + U counts the diagonal once.
+            self.lu_nnz = usize::try_from(lnz + unz - nr).ok();
+        }
         Ok(())
     }
 
-    /// Solves in place, one column at a time.
+    /// Solves in place, one column at a time (no allocation: UMFPACK's wsolve with owned
+    /// workspace).
     pub fn solve_in_place(&mut self, rhs: &mut [f64], ncols: usize) -> Result<(), SolveError> {
-        if !self.factored {
+        if self.numeric.is_null() {
             return Err(SolveError::Numeric("solve before factorization".into()));
         }
         let n = self.structure.nrows();
         if rhs.len() != n * ncols {
-            return Err(err("right-hand side length differs from n × ncols"));
+            return Err(SolveError::Numeric(format!(
+                "right-hand side of length {} for {n} × {ncols}",
+                rhs.len()
+            )));
         }
-        for col in rhs.chunks_exact_mut(n) {
-            self.b.as_mut_data().copy_from_slice(col);
-            self.solver
-                .solve(&mut self.x, &self.b, false)
-                .map_err(err)?;
-            col.copy_from_slice(self.x.as_data());
+        for col in rhs.chunks_exact_mut(n.max(1)).take(ncols) {
+            // SAFETY: x, col have n entries, wi n and w 5n (enough with or without
+            // refinement); Numeric belongs to these arrays.
+            let status = unsafe {
+                umfpack_dl_wsolve(
+                    UMFPACK_A,
+                    self.ap.as_ptr(),
+                    self.ai.as_ptr(),
+                    self.ax.as_ptr(),
+                    self.x.as_mut_ptr(),
+                    col.as_ptr(),
+                    self.numeric,
+                    self.control.as_ptr(),
+                    self.info.as_mut_ptr(),
+                    self.wi.as_mut_ptr(),
+                    self.w.as_mut_ptr(),
+                )
+            };
+            if status != UMFPACK_OK {
+                return Err(status_err("solve", status));
+            }
+            col.copy_from_slice(&self.x);
         }
         Ok(())
+    }
+
+    /// nnz(L + U) of the last factorization (diagonal counted once).
+    pub fn fill(&self) -> Option<usize> {
+        self.lu_nnz
     }
 
     /// The bound pattern.

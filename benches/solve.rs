@@ -12,8 +12,9 @@
 //! `cargo bench --bench solve -- bunny:5k 2` one case (all backends);
 //! `cargo bench --bench solve -- bunny:5k 2 faer-metis,umfpack` one case, some backends.
 //! Environment: `FDS_BENCH_STEPS` (default 50), `FDS_BENCH_TIMEOUT` seconds per case and
-//! backend (default 600), `FDS_BENCH_MEM_GIB` (default 20): a backend whose factor bound
-//! exceeds the memory limit is skipped before it allocates, one that runs past the
+//! backend (default 600), `FDS_BENCH_PIVOT` (a diagonal pivot threshold for UMFPACK, which
+//! is then listed as `umfpack@T`), `FDS_BENCH_MEM_GIB` (default 20): a backend whose
+//! factor bound exceeds the memory limit is skipped before it allocates, one that runs past the
 //! time-out is stopped and reported as skipped; the reuse run stops early (and says how
 //! many steps it took) when it would pass the time-out.
 

@@ -115,7 +115,7 @@ pub struct FactorStats {
 }
 
 enum Inner {
-    Faer(LuSolver),
+    Faer(Box<LuSolver>),
     #[cfg(feature = "umfpack")]
     Umfpack(super::umfpack::UmfpackSolver),
 }
@@ -156,7 +156,7 @@ impl SolverBackend {
         if let Some(o) = kind.faer_ordering() {
             return Ok(Self {
                 kind,
-                inner: Inner::Faer(LuSolver::with_ordering(structure, o)?),
+                inner: Inner::Faer(Box::new(LuSolver::with_ordering(structure, o)?)),
             });
         }
         #[cfg(feature = "umfpack")]

@@ -29,7 +29,7 @@ for i, f in enumerate(frames):
             c[:, [0, 3, 8]], c[:, [3, 4, 9]], c[:, [4, 1, 5]], c[:, [8, 9, 7]], c[:, [9, 6, 7]],
             c[:, [7, 6, 2]], c[:, [3, 9, 8]], c[:, [4, 5, 9]], c[:, [9, 5, 6]]])
     p = m.points
-    h = m.point_data["H"]
+    h = np.asarray(m.point_data["H"]).reshape(-1)
     ax = fig.add_subplot(1, len(frames), i + 1, projection="3d")
     col = h[tris].mean(axis=1)
     surf = ax.plot_trisurf(p[:, 0], p[:, 1], p[:, 2], triangles=tris, cmap="viridis",

@@ -131,6 +131,7 @@ pub fn solver_config(config: &RunConfig) -> Result<crate::solve::SolverConfig, R
     Ok(crate::solve::SolverConfig {
         kind,
         reuse: config.reuse_lu.then(crate::solve::ReuseOptions::default),
+        pivot_threshold: None,
     })
 }
 

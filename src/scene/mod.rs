@@ -86,11 +86,14 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
             },
+            // The coarse bunny is the extreme case of SPEC §9: its faceted geometry releases
+            // bending energy in a burst and the run turns unstable after ~70 steps of
+            // τ = 1e-5 (measured, README). The default shows that burst and stops before it.
             Scene::Bunny => SceneDefaults {
-                mesh: "bunny:1500",
+                mesh: "bunny:500",
                 order: 2,
-                tau: 1e-4,
-                t_end: 0.01,
+                tau: 1e-5,
+                t_end: 5e-4,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,

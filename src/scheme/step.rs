@@ -230,7 +230,7 @@ impl Stepper {
                         ug[2] - yg[2] / tau,
                     ]
                 }));
-            gpu.assemble(&surface.nodes, &state.u, &self.gpu_v, &kp)
+            gpu.assemble(&surface.nodes, &state.u, &self.gpu_v, kp)
                 .map_err(|e| match e {
                     crate::gpu::GpuError::Degenerate(d) => StepError::Degenerate(d),
                     other => StepError::Gpu(other.to_string()),

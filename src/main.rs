@@ -273,6 +273,9 @@ struct RunArgs {
     /// GPU kernel precision: f64 (default where available) or f32.
     #[arg(long)]
     precision: Option<String>,
+    /// Write the first step's system (A, r, b_λ) as Matrix Market files into DIR, then run.
+    #[arg(long)]
+    dump_matrix: Option<PathBuf>,
     /// Stability guard: stop if ΔA exceeds this (default 0.2).
     #[arg(long)]
     max_d_area: Option<f64>,
@@ -414,7 +417,15 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             cfg.out.display()
         );
     }
-    let run = Run::new(cfg, interrupt_flag()?)?;
+    let mut run = Run::new(cfg, interrupt_flag()?)?;
+    if let Some(dir) = &a.dump_matrix {
+        run.stepper
+            .dump_system(&run.surface, &run.state, dir)
+            .with_context(|| format!("--dump-matrix {}", dir.display()))?;
+        if !run.config.quiet {
+            println!("  step matrix of step 1 written to {}", dir.display());
+        }
+    }
     execute(run)
 }
 

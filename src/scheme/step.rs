@@ -175,6 +175,26 @@ impl Stepper {
         self.pattern.n
     }
 
+    /// Writes the system of the current state, A^n (`A.mtx`), r^n (`r.mtx`) and b_λ
+    /// (`b_lambda.mtx`), in Matrix Market format, so any external solver can be compared on
+    /// exactly this system.
+    pub fn dump_system(
+        &mut self,
+        surface: &Surface,
+        state: &State,
+        dir: &std::path::Path,
+    ) -> Result<(), StepError> {
+        self.assemble(surface, state)?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| SolveError::Numeric(format!("{}: {e}", dir.display())))?;
+        let n = self.pattern.n;
+        let structure = self.pattern.symbolic();
+        crate::solve::write_matrix_market(dir.join("A.mtx"), structure.as_ref(), &self.values)?;
+        crate::solve::write_vector_mm(dir.join("r.mtx"), &self.rhs[..n])?;
+        crate::solve::write_vector_mm(dir.join("b_lambda.mtx"), &self.rhs[n..2 * n])?;
+        Ok(())
+    }
+
     /// Switches element assembly to the GPU kernels (same layout, same scatter).
     pub fn use_gpu(&mut self, gpu: crate::gpu::GpuAssembler) {
         self.gpu = Some(gpu);

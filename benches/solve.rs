@@ -130,6 +130,10 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let t = Instant::now();
     be.factor(&stepper.values)?;
     let numeric_s = t.elapsed().as_secs_f64();
+    // Backends that count their factors know the fill only now.
+    let st = be.stats();
+    out["fill"] = json!(st.fill);
+    out["fill_is_bound"] = json!(st.fill_is_bound);
     let mut x = stepper.rhs.clone();
     let t = Instant::now();
     be.solve_in_place(&mut x[..n], 1)?;

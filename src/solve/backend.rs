@@ -117,7 +117,7 @@ pub struct FactorStats {
 enum Inner {
     Faer(Box<LuSolver>),
     #[cfg(feature = "umfpack")]
-    Umfpack(super::umfpack::UmfpackSolver),
+    Umfpack(Box<super::umfpack::UmfpackSolver>),
 }
 
 /// A direct solver of one of the [`SolverKind`]s, bound to one sparsity pattern: symbolic
@@ -164,11 +164,11 @@ impl SolverBackend {
             let metis = kind == SolverKind::Umfpack;
             Ok(Self {
                 kind,
-                inner: Inner::Umfpack(super::umfpack::UmfpackSolver::new(
+                inner: Inner::Umfpack(Box::new(super::umfpack::UmfpackSolver::new(
                     structure,
                     metis,
                     pivot_threshold,
-                )?),
+                )?)),
             })
         }
         #[cfg(not(feature = "umfpack"))]

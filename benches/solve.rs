@@ -161,6 +161,9 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     out["peak_bytes"] = json!(vm_hwm_bytes());
     emit(out.clone());
     drop(be);
+    if steps == 0 {
+        return Ok(());
+    }
 
     // Real steps with the factorization reused.
     let (mut surface, _) = load_surface(mesh, k)?;

@@ -130,6 +130,10 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let t = Instant::now();
     be.factor(&stepper.values)?;
     let numeric_s = t.elapsed().as_secs_f64();
+    // Backends that count their factors know the fill only now.
+    let st = be.stats();
+    out["fill"] = json!(st.fill);
+    out["fill_is_bound"] = json!(st.fill_is_bound);
     let mut x = stepper.rhs.clone();
     let t = Instant::now();
     be.solve_in_place(&mut x[..n], 1)?;
@@ -157,6 +161,9 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     out["peak_bytes"] = json!(vm_hwm_bytes());
     emit(out.clone());
     drop(be);
+    if steps == 0 {
+        return Ok(());
+    }
 
     // Real steps with the factorization reused.
     let (mut surface, _) = load_surface(mesh, k)?;

@@ -41,6 +41,7 @@ type MapSlot = Arc<Mutex<Option<Result<(), wgpu::BufferAsyncError>>>>;
 /// layout as the CPU path's element arrays (`n_elements × StepLayout::len()` and
 /// `n_elements × StepLayout::local_dofs()`), ready for `Pattern::scatter` and the dof map.
 pub struct GpuAssembler {
+    phase_seconds: [f64; 3],
     device: wgpu::Device,
     queue: wgpu::Queue,
     sink: Arc<Mutex<ErrorSink>>,
@@ -437,6 +438,7 @@ impl GpuAssembler {
             elem_rhs_l: vec![0.0; n_elements * ld],
             status: vec![0; n_elements],
             map_slot: Arc::new(Mutex::new(None)),
+            phase_seconds: [0.0; 3],
         })
     }
 
@@ -513,6 +515,7 @@ impl GpuAssembler {
         if self.n_elements == 0 {
             return Ok(());
         }
+        let t_start = std::time::Instant::now();
         self.upload(0, nodes);
         self.upload(1, u);
         self.upload(2, v);
@@ -573,6 +576,7 @@ impl GpuAssembler {
             encoder.copy_buffer_to_buffer(b, 0, &self.readback, offset, b.size());
             offset += b.size();
         }
+        let t_upload = std::time::Instant::now();
         self.queue.submit(Some(encoder.finish()));
 
         *lock_slot(&self.map_slot) = None;
@@ -589,6 +593,7 @@ impl GpuAssembler {
             self.readback.unmap();
             return Err(e);
         }
+        let t_kernel = std::time::Instant::now();
         match lock_slot(&self.map_slot).take() {
             Some(Ok(())) => {}
             Some(Err(e)) => {
@@ -626,10 +631,22 @@ impl GpuAssembler {
             }
         }
         self.readback.unmap();
+        self.phase_seconds = [
+            (t_upload - t_start).as_secs_f64(),
+            (t_kernel - t_upload).as_secs_f64(),
+            t_kernel.elapsed().as_secs_f64(),
+        ];
         if let Some(element) = self.status.iter().position(|&st| st != 0) {
             return Err(DegenerateElement { element }.into());
         }
         Ok(())
+    }
+
+    /// Seconds of the last [`assemble`](Self::assemble): host-side upload and encoding;
+    /// submission to completion (the transfer to the device, both kernels and the copy
+    /// into the readback buffer); mapping and conversion of the readback.
+    pub fn phase_seconds(&self) -> [f64; 3] {
+        self.phase_seconds
     }
 
     /// Element matrices of the last [`assemble`](Self::assemble): `n_elements ×

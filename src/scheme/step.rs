@@ -125,6 +125,7 @@ pub struct Stepper {
     /// GPU element kernels, when the GPU backend is on.
     gpu: Option<crate::gpu::GpuAssembler>,
     gpu_v: Vec<Vec3>,
+    last_scatter_s: f64,
 }
 
 impl Stepper {
@@ -167,6 +168,7 @@ impl Stepper {
             params,
             gpu: None,
             gpu_v: Vec::new(),
+            last_scatter_s: 0.0,
         })
     }
 
@@ -309,6 +311,7 @@ impl Stepper {
                     )
                 },
             )?;
+        let t = Instant::now();
         scatter_all(
             &self.pattern,
             &self.dofs,
@@ -318,7 +321,18 @@ impl Stepper {
             &mut self.values,
             &mut self.rhs,
         );
+        self.last_scatter_s = t.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Seconds of the last scatter into the CSC values and right-hand sides.
+    pub fn last_scatter_seconds(&self) -> f64 {
+        self.last_scatter_s
+    }
+
+    /// The GPU phases of the last assembly (upload, kernels, readback), if on the GPU.
+    pub fn gpu_phase_seconds(&self) -> Option<[f64; 3]> {
+        self.gpu.as_ref().map(|g| g.phase_seconds())
     }
 
     /// Takes one step: assemble, factor, solve with (r, b_λ), fix λ, move the mesh.

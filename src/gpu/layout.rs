@@ -105,8 +105,8 @@ pub struct ChunkInfo {
     pub _pad1: u32,
 }
 
-/// The reference tables in the order the kernels read them (WGSL `TAB_*`): weights[q],
-/// values[q][j], grads[q][j][a], hessians[q][j][11,12,22], pressure values[q][c].
+/// The reference tables in the order the kernels read them (WGSL `TAB_*`): `weights[q]`,
+/// `values[q][j]`, `grads[q][j][a]`, `hessians[q][j][11, 12, 22]`, `pressure[q][c]`.
 ///
 /// Built from the same `ReferenceElement` the CPU twin uses, so basis and quadrature have a
 /// single source.

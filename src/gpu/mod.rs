@@ -10,8 +10,34 @@
 //! - [`shaders`]: how one WGSL source becomes an f64 or an f32 kernel, naga validation.
 //! - [`layout`]: host mirrors of the structs and layouts the kernels share.
 //!
+//! - [`CpuTwinAssembler`]: the CPU twin behind the same call shape (reference for tests
+//!   and benchmarks).
+//!
+//! Per step, from `Stepper::assemble` (the element arrays then go through the existing
+//! `pattern.scatter` and `dofs` exactly as the CPU ones do):
+//!
+//! ```ignore
+//! relative_velocity(&state.u, &state.y, tau, &mut v);        // reused Vec
+//! gpu.assemble(&surface.nodes, &state.u, &v, kernel_params)?;
+//! pattern.scatter(gpu.element_matrix(), &mut values);
+//! // rhs[dofs[i]] += gpu.element_rhs()[i]; rhs[n + dofs[i]] += gpu.element_rhs_lambda()[i]
+//! ```
+//!
+//! Precision: one WGSL source per kernel, compiled with a generated prelude
+//! `alias REAL = f64;` (or `f32`) plus the element sizes; see [`shaders`]. On lavapipe the
+//! f64 kernels reproduce `step_element` bit for bit (same operation order); f32 element
+//! matrices differ by ~1e−6 relative.
+//!
+//! Work split: the geometry kernel runs one invocation per (element, quadrature point) and
+//! writes a geometry record; the element kernel runs one workgroup per element, one
+//! invocation per node pair / (velocity, pressure) pair / load row, each summing over the
+//! quadrature points itself (no cross-invocation reduction, deterministic). Elements are
+//! processed in chunks sized to the adapter's storage-binding limit.
+//!
 //! Software adapter for tests and CI: Mesa's lavapipe (`apt install mesa-vulkan-drivers
-//! libvulkan1`), which offers `SHADER_F64`.
+//! libvulkan1`), which offers `SHADER_F64`. It is correct but slower than the CPU twin
+//! (`benches/kernels.rs`; llvmpipe scalarizes every storage-buffer access per lane), so
+//! [`AdapterSummary::software`] tells a backend choice to prefer the CPU there.
 
 pub mod assembler;
 pub mod context;

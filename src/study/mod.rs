@@ -44,7 +44,9 @@ pub struct StudyRow {
     pub status: String,
 }
 
-fn run_one(
+/// Runs one configuration quietly (no VTU) in `dir` and returns its summary, whatever
+/// its status.
+fn run_any(
     dir: &Path,
     mut opts: RunOptions,
     interrupt: Arc<AtomicBool>,
@@ -54,7 +56,12 @@ fn run_one(
     opts.vtu = Some(false);
     let cfg = opts.resolve()?;
     let mut r = Run::new(cfg, interrupt)?;
-    let s = r.execute(&mut |_| {})?;
+    r.execute(&mut |_| {})
+}
+
+/// As [`run_any`], but a run that did not complete is an error of the study.
+fn run_one(dir: &Path, opts: RunOptions, interrupt: Arc<AtomicBool>) -> Result<Summary, RunError> {
+    let s = run_any(dir, opts, interrupt)?;
     if s.status != "completed" {
         return Err(RunError::StudyRun {
             dir: dir.display().to_string(),
@@ -350,7 +357,7 @@ pub fn stability(
                 let tau = c * h * h * h;
                 let steps = (t_end / tau).ceil().max(1.0) as usize;
                 let dir = out.join(format!("re{re}-be{be}-{i}"));
-                let mut opts = RunOptions {
+                let opts = RunOptions {
                     scenario: Some(scenario.into()),
                     mesh: Some(mesh.into()),
                     order: Some(order),
@@ -361,12 +368,7 @@ pub fn stability(
                     checkpoint_every: Some(steps),
                     ..Default::default()
                 };
-                opts.out = Some(dir.clone());
-                opts.quiet = Some(true);
-                opts.vtu = Some(false);
-                let cfg = opts.resolve()?;
-                let mut r = Run::new(cfg, interrupt.clone())?;
-                let s = r.execute(&mut |_| {})?;
+                let s = run_any(&dir, opts, interrupt.clone())?;
                 if s.status == "completed" {
                     best = Some(c);
                 }

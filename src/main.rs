@@ -400,20 +400,30 @@ fn real_main() -> Result<()> {
     }
 }
 
+/// A time or step size for people: rounded to 10 significant digits, so that 3·1e−5 prints
+/// as 0.00003, not 0.000030000000000000004.
+fn num(x: f64) -> String {
+    format!("{:.9e}", x)
+        .parse::<f64>()
+        .map_or_else(|_| x.to_string(), |r| r.to_string())
+}
+
 fn run_cmd(a: &RunArgs) -> Result<()> {
     let cfg = a.options()?.resolve()?;
     if !cfg.quiet {
         println!(
-            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | out {}",
+            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | solver {}{} | out {}",
             cfg.scenario.name(),
             cfg.mesh,
             cfg.order,
-            cfg.tau,
-            cfg.t_end,
+            num(cfg.tau),
+            num(cfg.t_end),
             cfg.steps,
             cfg.re,
             cfg.be,
             if cfg.volume_constraint { "on" } else { "off" },
+            cfg.solver,
+            if cfg.reuse_lu { " + LU reuse" } else { "" },
             cfg.out.display()
         );
     }
@@ -461,8 +471,12 @@ fn execute(mut run: Run) -> Result<()> {
             return;
         }
         let msg = format!(
-            "t = {:.4}/{}  ΔA = {:.2e}  ΔV = {:.2e}  E = {:.5e}",
-            p.t, p.t_end, p.d_area, p.d_volume, p.diag.e_total
+            "t = {}/{}  ΔA = {:.2e}  ΔV = {:.2e}  E = {:.5e}",
+            num(p.t),
+            num(p.t_end),
+            p.d_area,
+            p.d_volume,
+            p.diag.e_total
         );
         if let Some(b) = &bar {
             b.set_position(p.step as u64);
@@ -481,8 +495,8 @@ fn execute(mut run: Run) -> Result<()> {
     let plots = fds_gpu::io::plot::plot_run_dir(&out);
     if !quiet {
         println!(
-            "summary: status {} | steps {} | t = {:.4} | e_div {:.3e} | e_A {:.3e} | e_V {:.3e} | E_H {:.5} | ω {:.5} | r_S {:.4} | |Φ|max {:.1e} | wall {:.1} s (assembly {:.1}, factor {:.1}, solve {:.1}, other {:.1})",
-            s.status, s.steps, s.t_end, s.e_div, s.e_area, s.e_volume, s.e_helfrich_final, s.omega_final,
+            "summary: status {} | steps {} | t = {} | e_div {:.3e} | e_A {:.3e} | e_V {:.3e} | E_H {:.5} | ω {:.5} | r_S {:.4} | |Φ|max {:.1e} | wall {:.1} s (assembly {:.1}, factor {:.1}, solve {:.1}, other {:.1})",
+            s.status, s.steps, num(s.t_end), s.e_div, s.e_area, s.e_volume, s.e_helfrich_final, s.omega_final,
             s.aspect_ratio_final, s.phi_max, s.wall_seconds, s.seconds.assembly, s.seconds.factorization,
             s.seconds.solve, s.seconds.other
         );

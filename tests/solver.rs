@@ -160,6 +160,22 @@ fn solver_kind_names_round_trip_and_unknown_names_list_the_known_ones() {
 }
 
 #[test]
+fn ci_builds_include_mumps() {
+    // .ci/setup installs libmumps-seq-dev; a CI build without it would silently test faer
+    // only (build.rs falls back with a warning), so it fails here instead.
+    if std::env::var("CI").is_ok_and(|v| v == "true" || v == "1") {
+        assert!(
+            SolverKind::Mumps.is_available(),
+            "CI build without MUMPS: install libmumps-seq-dev (.ci/setup)"
+        );
+    }
+    assert_eq!(
+        "auto".parse::<SolverKind>().ok(),
+        Some(SolverKind::preferred())
+    );
+}
+
+#[test]
 fn every_backend_solves_random_saddle_matrices() {
     for (nu, np, seed) in [(60, 12, 3), (700, 90, 7), (2100, 300, 11)] {
         let (s, v) = saddle(nu, np, seed);

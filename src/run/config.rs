@@ -53,7 +53,7 @@ pub struct RunOptions {
     pub redistribute: Option<usize>,
     /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
     pub adaptive: Option<bool>,
-    /// Linear solver backend (faer, faer-amd, faer-metis, umfpack, umfpack-amd).
+    /// Linear solver backend (auto, mumps, faer, faer-amd, faer-metis, umfpack, umfpack-amd).
     pub solver: Option<String>,
     /// Reuse the last LU as a GMRES preconditioner (refactor when iterations grow).
     pub reuse_lu: Option<bool>,
@@ -165,8 +165,9 @@ fn default_precision() -> String {
     "auto".into()
 }
 
-/// The default backend: the fastest measured here (README, `cargo bench --bench solve`).
-pub const DEFAULT_SOLVER: &str = "faer";
+/// The default backend: `auto`, the fastest measured here that the build has (MUMPS, else
+/// faer; README, `cargo bench --bench solve`).
+pub const DEFAULT_SOLVER: &str = "auto";
 
 fn default_solver() -> String {
     DEFAULT_SOLVER.to_string()
@@ -314,14 +315,31 @@ impl RunOptions {
             redistribute: self.redistribute.unwrap_or(0),
             adaptive: self.adaptive.unwrap_or(false),
             solver: {
+                // `auto` is resolved here, so config.toml and summary.json name the backend.
                 let name = self.solver.clone().unwrap_or_else(default_solver);
-                name.parse::<crate::solve::SolverKind>()
-                    .map_err(|e| ConfigError::Invalid {
+                let kind =
+                    name.parse::<crate::solve::SolverKind>()
+                        .map_err(|e| ConfigError::Invalid {
+                            name: "solver",
+                            value: name.clone(),
+                            why: e.to_string(),
+                        })?;
+                if !kind.is_available() {
+                    return Err(ConfigError::Invalid {
                         name: "solver",
                         value: name.clone(),
-                        why: e.to_string(),
-                    })?;
-                name
+                        why: format!(
+                            "this build does not include it (cargo feature '{}'{})",
+                            kind.feature().unwrap_or("?"),
+                            if kind == crate::solve::SolverKind::Mumps {
+                                " and the system's libmumps-seq-dev"
+                            } else {
+                                ""
+                            }
+                        ),
+                    });
+                }
+                kind.to_string()
             },
             reuse_lu: self.reuse_lu.unwrap_or(false),
             backend: {

@@ -23,11 +23,15 @@ pub enum SolverKind {
     /// UMFPACK with its default ordering, AMD on the symmetric strategy (`umfpack-amd`;
     /// cargo feature `umfpack`).
     UmfpackAmd,
+    /// MUMPS, multifrontal LU on the ordering of A + Aᵀ with threshold pivoting (`mumps`;
+    /// cargo feature `mumps`, on by default, and the system's libmumps-seq-dev).
+    Mumps,
 }
 
 impl SolverKind {
     /// Every known kind, in the order messages list them.
-    pub const ALL: [SolverKind; 5] = [
+    pub const ALL: [SolverKind; 6] = [
+        Self::Mumps,
         Self::Faer,
         Self::FaerAmd,
         Self::FaerMetis,
@@ -43,6 +47,7 @@ impl SolverKind {
             Self::FaerMetis => "faer-metis",
             Self::Umfpack => "umfpack",
             Self::UmfpackAmd => "umfpack-amd",
+            Self::Mumps => "mumps",
         }
     }
 
@@ -51,12 +56,28 @@ impl SolverKind {
         match self {
             Self::Faer | Self::FaerAmd | Self::FaerMetis => None,
             Self::Umfpack | Self::UmfpackAmd => Some("umfpack"),
+            Self::Mumps => Some("mumps"),
         }
     }
 
-    /// Whether this build includes the kind.
+    /// Whether this build includes the kind (MUMPS: the feature is on and build.rs found
+    /// the library).
     pub fn is_available(self) -> bool {
-        self.feature().is_none() || cfg!(feature = "umfpack")
+        match self {
+            Self::Umfpack | Self::UmfpackAmd => cfg!(feature = "umfpack"),
+            Self::Mumps => cfg!(fds_mumps),
+            _ => true,
+        }
+    }
+
+    /// What `auto` means: the fastest backend this build has, as measured by
+    /// `cargo bench --bench solve` (README): MUMPS where it is linked, else faer's LU.
+    pub fn preferred() -> SolverKind {
+        if Self::Mumps.is_available() {
+            Self::Mumps
+        } else {
+            Self::Faer
+        }
     }
 
     /// The kinds this build includes.
@@ -69,7 +90,7 @@ impl SolverKind {
             Self::Faer => Some(FaerOrdering::Colamd),
             Self::FaerAmd => Some(FaerOrdering::Amd),
             Self::FaerMetis => Some(FaerOrdering::Metis),
-            Self::Umfpack | Self::UmfpackAmd => None,
+            Self::Umfpack | Self::UmfpackAmd | Self::Mumps => None,
         }
     }
 }
@@ -83,17 +104,19 @@ impl fmt::Display for SolverKind {
 impl FromStr for SolverKind {
     type Err = SolveError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.trim().eq_ignore_ascii_case("auto") {
+            return Ok(Self::preferred());
+        }
         Self::ALL
             .into_iter()
             .find(|k| k.name().eq_ignore_ascii_case(s.trim()))
             .ok_or_else(|| SolveError::UnknownSolver {
                 name: s.to_string(),
-                known: Self::ALL
-                    .iter()
-                    .map(|k| match k.feature() {
+                known: std::iter::once("auto".to_string())
+                    .chain(Self::ALL.iter().map(|k| match k.feature() {
                         Some(f) if !k.is_available() => format!("{k} (needs feature {f})"),
                         _ => k.to_string(),
-                    })
+                    }))
                     .collect::<Vec<_>>()
                     .join(", "),
             })
@@ -118,6 +141,8 @@ enum Inner {
     Faer(Box<LuSolver>),
     #[cfg(feature = "umfpack")]
     Umfpack(Box<super::umfpack::UmfpackSolver>),
+    #[cfg(fds_mumps)]
+    Mumps(Box<super::mumps::MumpsSolver>),
 }
 
 /// A direct solver of one of the [`SolverKind`]s, bound to one sparsity pattern: symbolic
@@ -159,6 +184,18 @@ impl SolverBackend {
                 inner: Inner::Faer(Box::new(LuSolver::with_ordering(structure, o)?)),
             });
         }
+        if kind == SolverKind::Mumps {
+            #[cfg(fds_mumps)]
+            return Ok(Self {
+                kind,
+                inner: Inner::Mumps(Box::new(super::mumps::MumpsSolver::new(structure)?)),
+            });
+            #[cfg(not(fds_mumps))]
+            return Err(SolveError::Unavailable {
+                kind,
+                feature: "mumps",
+            });
+        }
         #[cfg(feature = "umfpack")]
         {
             let metis = kind == SolverKind::Umfpack;
@@ -193,6 +230,8 @@ impl SolverBackend {
             Inner::Faer(s) => s.factor(values),
             #[cfg(feature = "umfpack")]
             Inner::Umfpack(s) => s.factor(values),
+            #[cfg(fds_mumps)]
+            Inner::Mumps(s) => s.factor(values),
         }
     }
 
@@ -202,6 +241,8 @@ impl SolverBackend {
             Inner::Faer(s) => s.solve_in_place(rhs, ncols),
             #[cfg(feature = "umfpack")]
             Inner::Umfpack(s) => s.solve_in_place(rhs, ncols),
+            #[cfg(fds_mumps)]
+            Inner::Mumps(s) => s.solve_in_place(rhs, ncols),
         }
     }
 
@@ -211,6 +252,8 @@ impl SolverBackend {
             Inner::Faer(s) => s.structure(),
             #[cfg(feature = "umfpack")]
             Inner::Umfpack(s) => s.structure(),
+            #[cfg(fds_mumps)]
+            Inner::Mumps(s) => s.structure(),
         }
     }
 
@@ -236,6 +279,13 @@ impl SolverBackend {
                 nnz,
                 fill: u.fill(),
                 fill_is_bound: false,
+            },
+            #[cfg(fds_mumps)]
+            Inner::Mumps(m) => FactorStats {
+                n,
+                nnz,
+                fill: m.fill(),
+                fill_is_bound: !m.is_factored(),
             },
         }
     }

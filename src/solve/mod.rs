@@ -9,6 +9,8 @@ pub mod backend;
 pub mod krylov;
 pub mod lu;
 pub mod mm;
+#[cfg(fds_mumps)]
+pub mod mumps;
 #[cfg(feature = "umfpack")]
 pub mod umfpack;
 

@@ -17,10 +17,16 @@
 //! factor bound exceeds the memory limit is skipped before it allocates, one that runs past the
 //! time-out is stopped and reported as skipped; the reuse run stops early (and says how
 //! many steps it took) when it would pass the time-out.
+//!
+//! When faer is among the backends, a plain faer run (LU refactored every step, labelled
+//! `faer (no reuse)`) goes first; every other run is compared with it over the steps both
+//! made: time per step (`speedup`) and the largest relative difference of area, volume,
+//! E_H, E_kin, ‖div_P u‖ and λ (`vs_faer_plain`). `FDS_BENCH_NO_PLAIN=1` skips it.
 
 use fds_gpu::fe::geometry::ReferenceElement;
 use fds_gpu::mesh::load_surface;
 use fds_gpu::scheme::curvature::discrete_mean_curvature;
+use fds_gpu::scheme::diagnostics::diagnostics;
 use fds_gpu::scheme::{State, StepParams, Stepper};
 use fds_gpu::solve::{ReuseOptions, SolverBackend, SolverConfig, SolverKind};
 use serde_json::{json, Value};
@@ -77,17 +83,36 @@ fn emit(v: Value) {
     println!("RESULT {v}");
 }
 
-/// One case and backend, in this (child) process; prints `RESULT {json}` lines.
-fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::error::Error>> {
+/// The diagnostics compared between runs, per step: area, volume, E_H, E_kin,
+/// ‖div_P u‖, λ (all O(1) quantities without cancellation, so a relative difference is
+/// meaningful).
+const TRACE: [&str; 6] = [
+    "area",
+    "volume",
+    "e_helfrich",
+    "e_kinetic",
+    "div_error",
+    "lambda",
+];
+
+/// One case and backend, in this (child) process; prints `RESULT {json}` lines. With
+/// `reuse` false the real steps refactor every step (the plain direct reference).
+fn child(
+    mesh: &str,
+    k: usize,
+    kind: SolverKind,
+    reuse: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
     let timeout = env_f64("FDS_BENCH_TIMEOUT", 600.0);
     let mem_limit = env_f64("FDS_BENCH_MEM_GIB", 20.0) * (1u64 << 30) as f64;
     let steps = env_f64("FDS_BENCH_STEPS", 50.0) as usize;
     let pivot = std::env::var("FDS_BENCH_PIVOT")
         .ok()
         .and_then(|v| v.parse::<f64>().ok());
-    let label = match pivot {
-        Some(t) => format!("{kind}@{t}"),
-        None => kind.to_string(),
+    let label = match (pivot, reuse) {
+        (Some(t), _) => format!("{kind}@{t}"),
+        (None, true) => kind.to_string(),
+        (None, false) => format!("{kind} (no reuse)"),
     };
     let t_start = Instant::now();
     let (surface, _) = load_surface(mesh, k)?;
@@ -170,9 +195,12 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     let mut state = rest_state(&surface, k)?;
     let cfg = SolverConfig {
         kind,
-        reuse: Some(ReuseOptions::default()),
+        reuse: reuse.then(ReuseOptions::default),
         pivot_threshold: pivot,
     };
+    let re_el = ReferenceElement::new(k);
+    let p = params();
+    let mut trace: Vec<[f64; 6]> = Vec::new();
     let mut stepper = Stepper::with_solver(&surface, params(), cfg)?;
     let t = Instant::now();
     let mut done = 0;
@@ -185,6 +213,15 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
             *a += b;
         }
         max_phi = max_phi.max(r.phi);
+        let d = diagnostics(&surface, &re_el, &state, p.re, p.be)?;
+        trace.push([
+            d.area,
+            d.volume,
+            d.e_helfrich,
+            d.e_kinetic,
+            r.div_error,
+            r.lambda,
+        ]);
         let spent = t_start.elapsed().as_secs_f64();
         let per = t.elapsed().as_secs_f64() / done as f64;
         if spent + 1.5 * per > 0.9 * timeout {
@@ -193,7 +230,7 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
     }
     let total = t.elapsed().as_secs_f64();
     let rs = stepper.solver_stats();
-    out["reuse"] = json!({
+    out[if reuse { "reuse" } else { "plain" }] = json!({
         "steps": done,
         "requested_steps": steps,
         "per_step_s": total / done.max(1) as f64,
@@ -206,6 +243,8 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
         "refactors_threshold": rs.refactors_threshold,
         "refactors_failure": rs.refactors_failure,
         "max_phi": max_phi,
+        "trace_columns": TRACE,
+        "trace": trace,
     });
     out["peak_bytes"] = json!(vm_hwm_bytes());
     emit(out);
@@ -213,15 +252,21 @@ fn child(mesh: &str, k: usize, kind: SolverKind) -> Result<(), Box<dyn std::erro
 }
 
 /// Runs one case and backend in a child process under the memory and time limits.
-fn run_child(exe: &str, mesh: &str, k: usize, kind: SolverKind) -> Value {
+fn run_child(exe: &str, mesh: &str, k: usize, kind: SolverKind, reuse: bool) -> Value {
     let timeout = env_f64("FDS_BENCH_TIMEOUT", 600.0);
     let mem_kib = (env_f64("FDS_BENCH_MEM_GIB", 20.0) * 1024.0 * 1024.0) as u64;
     // ulimit -v bounds the child's address space, so an over-large factorization fails
     // there instead of taking the machine down.
-    let script = format!("ulimit -v {mem_kib}; exec \"$0\" --child \"$1\" \"$2\" \"$3\"");
-    let base = json!({"mesh": mesh, "k": k, "backend": kind.to_string()});
+    let script = format!("ulimit -v {mem_kib}; exec \"$0\" --child \"$1\" \"$2\" \"$3\" \"$4\"");
+    let label = if reuse {
+        kind.to_string()
+    } else {
+        format!("{kind} (no reuse)")
+    };
+    let base = json!({"mesh": mesh, "k": k, "backend": label});
+    let mode = if reuse { "reuse" } else { "plain" };
     let mut child = match Command::new("sh")
-        .args(["-c", &script, exe, mesh, &k.to_string(), kind.name()])
+        .args(["-c", &script, exe, mesh, &k.to_string(), kind.name(), mode])
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
@@ -282,6 +327,45 @@ fn run_child(exe: &str, mesh: &str, k: usize, kind: SolverKind) -> Value {
     v
 }
 
+/// Time per step against the plain faer run and the largest relative difference of the
+/// traced diagnostics over the steps both runs made.
+fn compare(reference: &Value, run: &Value) -> Value {
+    let rows = |v: &Value| -> Vec<Vec<f64>> {
+        v["trace"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|r| {
+                r.as_array()
+                    .into_iter()
+                    .flatten()
+                    .filter_map(Value::as_f64)
+                    .collect()
+            })
+            .collect()
+    };
+    let (a, b) = (rows(reference), rows(run));
+    let mut worst: f64 = 0.0;
+    let mut worst_col = "";
+    for (ra, rb) in a.iter().zip(&b) {
+        for (c, (x, y)) in ra.iter().zip(rb).enumerate() {
+            let d = (x - y).abs() / x.abs().max(y.abs()).max(f64::MIN_POSITIVE);
+            if d > worst {
+                worst = d;
+                worst_col = TRACE[c];
+            }
+        }
+    }
+    let speedup = reference["per_step_s"].as_f64().unwrap_or(f64::NAN)
+        / run["per_step_s"].as_f64().unwrap_or(f64::NAN);
+    json!({
+        "steps_compared": a.len().min(b.len()),
+        "max_rel_diff": worst,
+        "worst_column": worst_col,
+        "speedup": speedup,
+    })
+}
+
 fn fmt_s(v: &Value, key: &str) -> String {
     v.get(key)
         .and_then(Value::as_f64)
@@ -297,7 +381,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mesh = args.get(1).ok_or("--child needs MESH K KIND")?;
         let k: usize = args.get(2).ok_or("--child needs K")?.parse()?;
         let kind: SolverKind = args.get(3).ok_or("--child needs KIND")?.parse()?;
-        return child(mesh, k, kind);
+        let reuse = args.get(4).map(String::as_str) != Some("plain");
+        return child(mesh, k, kind, reuse);
     }
     let cases: Vec<(String, usize)> = match (args.first(), args.get(1)) {
         (Some(m), Some(k)) => vec![(m.clone(), k.parse()?)],
@@ -329,8 +414,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "LUs"
     );
     for (mesh, k) in &cases {
-        for &kind in &kinds {
-            let v = run_child(exe, mesh, *k, kind);
+        // The plain faer LU (refactored every step) first: the reference trajectory and
+        // time per step that the other backends are compared with, in this same run.
+        let mut runs: Vec<(SolverKind, bool)> = Vec::new();
+        if kinds.contains(&SolverKind::Faer) && std::env::var_os("FDS_BENCH_NO_PLAIN").is_none() {
+            runs.push((SolverKind::Faer, false));
+        }
+        runs.extend(kinds.iter().map(|&k| (k, true)));
+        let mut reference: Option<Value> = None;
+        for (kind, reuse) in runs {
+            let mut v = run_child(exe, mesh, *k, kind, reuse);
+            if !reuse {
+                reference = v.get("plain").cloned();
+            } else if let (Some(r), Some(run)) = (&reference, v.get("reuse").cloned()) {
+                v["vs_faer_plain"] = compare(r, &run);
+            }
             let fill = v
                 .get("fill")
                 .and_then(Value::as_u64)
@@ -342,9 +440,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .get("peak_bytes")
                 .and_then(Value::as_f64)
                 .map_or("-".into(), |b| format!("{:.2}", b / 1e9));
-            let reuse = v.get("reuse");
-            let rps = reuse.map_or("-".into(), |r| fmt_s(r, "per_step_s"));
-            let lus = reuse.map_or("-".into(), |r| {
+            let steps_run = v.get("reuse").or_else(|| v.get("plain"));
+            let rps = steps_run.map_or("-".into(), |r| fmt_s(r, "per_step_s"));
+            let lus = steps_run.map_or("-".into(), |r| {
                 format!(
                     "{}/{}",
                     r.get("factorizations").and_then(Value::as_u64).unwrap_or(0),
@@ -355,7 +453,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "{:<11} {:>1} {:<12} {:>8} {:>9} {:>11} {:>7} {:>7} {:>8} {:>7} {:>7} {:>9} {:>9} {:>6}{}",
                 mesh,
                 k,
-                kind.name(),
+                v.get("backend").and_then(Value::as_str).unwrap_or(kind.name()),
                 v.get("unknowns").and_then(Value::as_u64).map_or("-".into(), |x| x.to_string()),
                 v.get("nnz").and_then(Value::as_u64).map_or("-".into(), |x| x.to_string()),
                 fill,
@@ -371,6 +469,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .and_then(Value::as_str)
                     .map_or(String::new(), |s| format!("  skipped: {s}")),
             );
+            if let Some(c) = v.get("vs_faer_plain") {
+                println!(
+                    "{:>26} vs plain faer LU: {:.1}x faster per step, diagnostics equal to {:.1e} (relative, {} steps)",
+                    "",
+                    c["speedup"].as_f64().unwrap_or(f64::NAN),
+                    c["max_rel_diff"].as_f64().unwrap_or(f64::NAN),
+                    c["steps_compared"]
+                );
+            }
             results.push(v);
         }
     }

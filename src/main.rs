@@ -101,6 +101,9 @@ enum StudyKind {
         /// End time.
         #[arg(long, default_value_t = 0.2)]
         t_end: f64,
+        /// BGN redistribution sweeps of each initial mesh (removes the first-step kick).
+        #[arg(long, default_value_t = 0)]
+        redistribute: usize,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -122,6 +125,10 @@ enum StudyKind {
         /// End time.
         #[arg(long, default_value_t = 0.2)]
         t_end: f64,
+        /// BGN redistribution sweeps of the initial mesh (removes the first-step kick of
+        /// SPEC §9, whose size does not shrink with τ).
+        #[arg(long, default_value_t = 0)]
+        redistribute: usize,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -709,6 +716,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             tau_scaling,
             tau_c,
             t_end,
+            redistribute,
             out,
         } => {
             let lv = parse_levels(&levels)?;
@@ -718,7 +726,15 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                 Scaling::Fixed => fds_gpu::study::TauScaling::Fixed,
             };
             let rows = fds_gpu::study::convergence(
-                &scenario, lv, order, scaling, tau_c, t_end, &out, interrupt,
+                &scenario,
+                lv,
+                order,
+                scaling,
+                tau_c,
+                t_end,
+                redistribute,
+                &out,
+                interrupt,
             )?;
             print!("{}", std::fs::read_to_string(out.join("convergence.csv"))?);
             println!("({} levels; files in {})", rows.len(), out.display());
@@ -729,6 +745,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             order,
             taus,
             t_end,
+            redistribute,
             out,
         } => {
             let taus = parse_list(&taus)?;
@@ -737,7 +754,14 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             }
             let out = out.unwrap_or_else(|| fds_gpu::study::default_out("time"));
             fds_gpu::study::time_convergence(
-                &scenario, &mesh, order, &taus, t_end, &out, interrupt,
+                &scenario,
+                &mesh,
+                order,
+                &taus,
+                t_end,
+                redistribute,
+                &out,
+                interrupt,
             )?;
             print!(
                 "{}",

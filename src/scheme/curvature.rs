@@ -6,7 +6,7 @@
 use crate::assembly::scalar::{assemble_scalar, DegenerateElement, ScalarMatrices};
 use crate::fe::geometry::{ElementGeometry, ReferenceElement};
 use crate::mesh::Surface;
-use crate::solve::{LuSolver, SolveError};
+use crate::solve::{LuSolver, SolveError, SolverBackend, SolverKind};
 
 /// Errors of the curvature computation.
 #[derive(Debug, thiserror::Error)]
@@ -131,7 +131,8 @@ pub fn bgn_system(
     }
     let mut values = vec![0.0; pattern.nnz()];
     pattern.scatter(&ev, &mut values);
-    let mut lu = LuSolver::new(pattern.symbolic())?;
+    // Zero (N) diagonal: the preferred backend (MUMPS pivots within the A + Aᵀ ordering).
+    let mut lu = SolverBackend::new(SolverKind::preferred(), pattern.symbolic())?;
     lu.factor(&values)?;
     lu.solve_in_place(&mut rhs, 1)?;
     let nv = surface.velocity.n_nodes;

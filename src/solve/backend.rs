@@ -7,10 +7,9 @@ use std::fmt;
 use std::str::FromStr;
 
 /// Which direct solver factors the step matrix.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SolverKind {
     /// faer's supernodal LU with its own ordering, COLAMD on AᵀA (`faer`).
-    #[default]
     Faer,
     /// faer's supernodal LU, columns ordered by AMD on A + Aᵀ (`faer-amd`).
     FaerAmd,
@@ -92,6 +91,13 @@ impl SolverKind {
             Self::FaerMetis => Some(FaerOrdering::Metis),
             Self::Umfpack | Self::UmfpackAmd | Self::Mumps => None,
         }
+    }
+}
+
+/// The default is [`SolverKind::preferred`], the fastest backend of this build.
+impl Default for SolverKind {
+    fn default() -> Self {
+        Self::preferred()
     }
 }
 

@@ -1,6 +1,7 @@
 //! Studies: refinement sequences (error against h and against run time), time-step
 //! convergence, the paper's Table 1 layout for the Killing scene.
 
+use crate::fe::geometry::Vec3;
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{Run, RunError, RunOptions, Summary};
 use crate::verify::geometry::eoc;
@@ -59,6 +60,27 @@ fn run_any(
     r.execute(&mut |_| {})
 }
 
+/// As [`run_one`], also returning the run (its final surface and state).
+fn run_state(
+    dir: &Path,
+    mut opts: RunOptions,
+    interrupt: Arc<AtomicBool>,
+) -> Result<(Summary, Run), RunError> {
+    opts.out = Some(dir.to_path_buf());
+    opts.quiet = Some(true);
+    opts.vtu = Some(false);
+    let cfg = opts.resolve()?;
+    let mut r = Run::new(cfg, interrupt)?;
+    let s = r.execute(&mut |_| {})?;
+    if s.status != "completed" {
+        return Err(RunError::StudyRun {
+            dir: dir.display().to_string(),
+            status: s.status,
+        });
+    }
+    Ok((s, r))
+}
+
 /// As [`run_any`], but a run that did not complete is an error of the study.
 fn run_one(dir: &Path, opts: RunOptions, interrupt: Arc<AtomicBool>) -> Result<Summary, RunError> {
     let s = run_any(dir, opts, interrupt)?;
@@ -80,6 +102,7 @@ fn level_mesh(scenario: &str, l: usize) -> String {
 }
 
 /// Refinement study over icosphere levels; writes convergence.csv and two plots into `out`.
+/// `redistribute` BGN sweeps of each initial mesh (0: none) remove the first-step kick.
 pub fn convergence(
     scenario: &str,
     levels: (usize, usize),
@@ -87,6 +110,7 @@ pub fn convergence(
     scaling: TauScaling,
     tau_c: f64,
     t_end: f64,
+    redistribute: usize,
     out: &Path,
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<StudyRow>, RunError> {
@@ -112,6 +136,7 @@ pub fn convergence(
                 order: Some(order),
                 tau: Some(t_end / steps as f64),
                 steps: Some(steps),
+                redistribute: Some(redistribute),
                 ..Default::default()
             },
             interrupt.clone(),
@@ -197,24 +222,33 @@ pub fn write_convergence(out: &Path, rows: &[StudyRow]) -> Result<(), RunError> 
     Ok(())
 }
 
-/// Time-step study at a fixed mesh against the finest τ. Node positions are not compared:
-/// the BGN equation (K) moves nodes tangentially towards its equilibrium in one step
-/// whatever τ is, so X(T) carries a τ-dependent reparametrization. Compared instead are
-/// parametrization-free quantities at T: E_H(T) and E_kin(T).
-/// Returns rows (τ, |ΔE_H(T)|, EOC, |ΔE_kin(T)|, EOC).
+/// Time-step study at a fixed mesh against the finest τ: RMS nodal errors of X(T) and u(T)
+/// (one mesh, so nodes correspond) and the errors of E_H(T), E_kin(T), with EOCs and wall
+/// times; writes time_convergence.csv. The BGN equation (K) moves unredistributed nodes
+/// tangentially to its equilibrium in the first step whatever τ is (SPEC §9);
+/// `redistribute` > 0 starts from a BGN-redistributed mesh instead.
 pub fn time_convergence(
     scenario: &str,
     mesh: &str,
     order: usize,
     taus: &[f64],
     t_end: f64,
+    redistribute: usize,
     out: &Path,
     interrupt: Arc<AtomicBool>,
-) -> Result<Vec<[f64; 5]>, RunError> {
+) -> Result<Vec<TimeRow>, RunError> {
+    struct Final {
+        tau: f64,
+        e_h: f64,
+        e_kin: f64,
+        nodes: Vec<Vec3>,
+        u: Vec<Vec3>,
+        wall: f64,
+    }
     let mut finals = Vec::new();
     for (i, &tau) in taus.iter().enumerate() {
-        let steps = (t_end / tau).round() as usize;
-        let s = run_one(
+        let steps = (t_end / tau).round().max(1.0) as usize;
+        let (s, run) = run_state(
             &out.join(format!("tau{i}")),
             RunOptions {
                 scenario: Some(scenario.into()),
@@ -222,41 +256,98 @@ pub fn time_convergence(
                 order: Some(order),
                 tau: Some(t_end / steps as f64),
                 steps: Some(steps),
+                redistribute: Some(redistribute),
                 ..Default::default()
             },
             interrupt.clone(),
         )?;
-        finals.push((s.tau, s.e_helfrich_final, s.e_kinetic_final));
+        finals.push(Final {
+            tau: s.tau,
+            e_h: s.e_helfrich_final,
+            e_kin: s.e_kinetic_final,
+            nodes: run.surface.nodes.clone(),
+            u: run.state.u.clone(),
+            wall: s.wall_seconds,
+        });
     }
-    let Some(&(_, h_ref, k_ref)) = finals.last() else {
+    let Some(r) = finals.last() else {
         return Ok(Vec::new());
     };
-    let mut rows: Vec<[f64; 5]> = finals[..finals.len() - 1]
+    // Same mesh, same connectivity: the nodal values of X and u at T are the states of one
+    // differential-algebraic system, so their difference measures the time error alone.
+    let rms = |a: &[Vec3], b: &[Vec3]| {
+        (a.iter()
+            .zip(b)
+            .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).powi(2)).sum::<f64>())
+            .sum::<f64>()
+            / a.len().max(1) as f64)
+            .sqrt()
+    };
+    let mut rows: Vec<TimeRow> = finals[..finals.len() - 1]
         .iter()
-        .map(|&(tau, h, k)| {
-            [
-                tau,
-                (h - h_ref).abs(),
-                f64::NAN,
-                (k - k_ref).abs(),
-                f64::NAN,
-            ]
+        .map(|f| TimeRow {
+            tau: f.tau,
+            err_x: rms(&f.nodes, &r.nodes),
+            err_u: rms(&f.u, &r.u),
+            err_e_helfrich: (f.e_h - r.e_h).abs(),
+            err_e_kinetic: (f.e_kin - r.e_kin).abs(),
+            eoc: [f64::NAN; 4],
+            wall_seconds: f.wall,
         })
         .collect();
     for i in 1..rows.len() {
-        let r = (rows[i - 1][0] / rows[i][0]).ln();
-        rows[i][2] = (rows[i - 1][1] / rows[i][1]).ln() / r;
-        rows[i][4] = (rows[i - 1][3] / rows[i][3]).ln() / r;
+        let lr = (rows[i - 1].tau / rows[i].tau).ln();
+        let (a, b) = (rows[i - 1].errors(), rows[i].errors());
+        for c in 0..4 {
+            rows[i].eoc[c] = (a[c] / b[c]).ln() / lr;
+        }
     }
     let mut text = format!(
-        "# reference tau = {}\ntau,err_e_helfrich,eoc,err_e_kinetic,eoc\n",
-        finals[finals.len() - 1].0
+        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference\n\
+         tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,wall_s\n",
+        r.tau
     );
-    for r in &rows {
-        text.push_str(&format!("{},{},{},{},{}\n", r[0], r[1], r[2], r[3], r[4]));
+    for w in &rows {
+        let e = w.errors();
+        text.push_str(&format!(
+            "{},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:.2}\n",
+            w.tau, e[0], w.eoc[0], e[1], w.eoc[1], e[2], w.eoc[2], e[3], w.eoc[3], w.wall_seconds
+        ));
     }
     crate::io::atomic::write_atomic(&out.join("time_convergence.csv"), text.as_bytes())?;
     Ok(rows)
+}
+
+/// One row of the τ study: errors at T against the finest τ, their EOCs against the row
+/// before, and the run's wall time.
+#[derive(Clone, Copy, Debug)]
+pub struct TimeRow {
+    /// τ.
+    pub tau: f64,
+    /// RMS nodal error of X(T).
+    pub err_x: f64,
+    /// RMS nodal error of u(T).
+    pub err_u: f64,
+    /// |E_H(T) − E_H,ref(T)|.
+    pub err_e_helfrich: f64,
+    /// |E_kin(T) − E_kin,ref(T)|.
+    pub err_e_kinetic: f64,
+    /// EOCs of the four errors, in that order (NaN in the first row).
+    pub eoc: [f64; 4],
+    /// Wall seconds of the run.
+    pub wall_seconds: f64,
+}
+
+impl TimeRow {
+    /// The four errors in the order of `eoc`.
+    pub fn errors(&self) -> [f64; 4] {
+        [
+            self.err_x,
+            self.err_u,
+            self.err_e_helfrich,
+            self.err_e_kinetic,
+        ]
+    }
 }
 
 /// One row of the Killing table.

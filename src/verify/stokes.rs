@@ -6,7 +6,7 @@ use crate::assembly::stokes::assemble_stokes;
 use crate::fe::geometry::{ElementGeometry, ReferenceElement};
 use crate::mesh::builtin::{icosphere, ExactSurface};
 use crate::mesh::Surface;
-use crate::solve::LuSolver;
+use crate::solve::{SolverBackend, SolverKind};
 use serde::Serialize;
 
 /// Errors of one level.
@@ -57,7 +57,7 @@ pub fn stokes_level_with(
     );
     let re = ReferenceElement::new(k);
     let sys = assemble_stokes(&s, &re, re_num, &|x| ms.force(x), &|x| ms.divergence(x))?;
-    let mut lu = LuSolver::new(sys.pattern.symbolic())?;
+    let mut lu = SolverBackend::new(SolverKind::preferred(), sys.pattern.symbolic())?;
     lu.factor(&sys.values)?;
     let mut x = sys.rhs.clone();
     lu.solve_in_place(&mut x, 1)?;

@@ -1,0 +1,41 @@
+//! BGN tangential creep: repeats the redistribution step of (N)+(K) with u = 0 (what one
+//! time step does to the nodes in the limit τ → 0) and prints max|Y| per sweep. A mesh in
+//! BGN equilibrium would give Y → 0; on the P_k meshes here the nodes keep sliding by a
+//! τ-independent amount per step, which is what limits the τ-convergence study (README).
+//!
+//! `cargo run --release --example bgn_creep -- [MESH] [K] [SWEEPS]`
+//! (default perturbed-sphere:1 2 600).
+
+use fds_gpu::fe::geometry::ReferenceElement;
+use fds_gpu::mesh::load_surface;
+use fds_gpu::scheme::curvature::bgn_system;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mesh = args.first().map_or("perturbed-sphere:1", String::as_str);
+    let k: usize = args.get(1).map_or(Ok(2), |s| s.parse())?;
+    let sweeps: usize = args.get(2).map_or(Ok(600), |s| s.parse())?;
+    let (mut s, _) = load_surface(mesh, k)?;
+    let re = ReferenceElement::new(k);
+    println!("# {mesh}, k = {k}, h = {:.4}", s.mesh_size());
+    println!("sweep,max_abs_y");
+    for it in 0..sweeps {
+        let (_, y) = bgn_system(&s, &re)?;
+        let m = y
+            .iter()
+            .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
+            .fold(0.0, f64::max);
+        if it % 25 == 0 || it + 1 == sweeps || m < 1e-13 {
+            println!("{it},{m:e}");
+        }
+        if m < 1e-13 {
+            break;
+        }
+        for (x, d) in s.nodes.iter_mut().zip(&y) {
+            for c in 0..3 {
+                x[c] += d[c];
+            }
+        }
+    }
+    Ok(())
+}

@@ -86,14 +86,15 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
             },
-            // The coarse bunny is the extreme case of SPEC §9: its faceted geometry releases
-            // bending energy in a burst and the run turns unstable after ~70 steps of
-            // τ = 1e-5 (measured, README). The default shows that burst and stops before it.
+            // The coarse bunny (500 triangles) is the extreme case of SPEC §9: its faceted
+            // geometry releases bending energy in a burst and turns unstable after ~70 steps
+            // of τ = 1e-5. The 5k mesh (h three times smaller) runs through the burst
+            // stably (measured, README), and with MUMPS a step costs about a second here.
             Scene::Bunny => SceneDefaults {
-                mesh: "bunny:500",
+                mesh: "bunny:5k",
                 order: 2,
                 tau: 1e-5,
-                t_end: 5e-4,
+                t_end: 1.5e-3,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,

@@ -21,7 +21,9 @@
 //! When faer is among the backends, a plain faer run (LU refactored every step, labelled
 //! `faer (no reuse)`) goes first; every other run is compared with it over the steps both
 //! made: time per step (`speedup`) and the largest relative difference of area, volume,
-//! E_H, E_kin, ‖div_P u‖ and λ (`vs_faer_plain`). `FDS_BENCH_NO_PLAIN=1` skips it.
+//! E_H, E_kin, ‖div_P u‖ and λ (`vs_faer_plain`). `FDS_BENCH_NO_PLAIN=1` skips it. Every
+//! other backend runs plain (`K (no reuse)`) and with reuse; `FDS_BENCH_MODES=plain` or
+//! `=reuse` keeps one mode; `FDS_BENCH_SKIP=faer:reuse` (comma list) leaves out single runs.
 
 use fds_gpu::fe::geometry::ReferenceElement;
 use fds_gpu::mesh::load_surface;
@@ -416,17 +418,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (mesh, k) in &cases {
         // The plain faer LU (refactored every step) first: the reference trajectory and
         // time per step that the other backends are compared with, in this same run.
+        // Then every backend plain (`K (no reuse)`) and with reuse; FDS_BENCH_MODES=plain or
+        // =reuse keeps one of the two.
+        let modes = std::env::var("FDS_BENCH_MODES").unwrap_or_else(|_| "plain,reuse".into());
         let mut runs: Vec<(SolverKind, bool)> = Vec::new();
         if kinds.contains(&SolverKind::Faer) && std::env::var_os("FDS_BENCH_NO_PLAIN").is_none() {
             runs.push((SolverKind::Faer, false));
         }
-        runs.extend(kinds.iter().map(|&k| (k, true)));
+        for &kind in &kinds {
+            if modes.contains("plain") && kind != SolverKind::Faer {
+                runs.push((kind, false));
+            }
+            let skip = std::env::var("FDS_BENCH_SKIP").unwrap_or_default();
+            if modes.contains("reuse") && !skip.split(',').any(|s| s == format!("{kind}:reuse")) {
+                runs.push((kind, true));
+            }
+        }
         let mut reference: Option<Value> = None;
         for (kind, reuse) in runs {
             let mut v = run_child(exe, mesh, *k, kind, reuse);
-            if !reuse {
-                reference = v.get("plain").cloned();
-            } else if let (Some(r), Some(run)) = (&reference, v.get("reuse").cloned()) {
+            let this = v.get(if reuse { "reuse" } else { "plain" }).cloned();
+            if !reuse && kind == SolverKind::Faer {
+                reference = this;
+            } else if let (Some(r), Some(run)) = (&reference, this) {
                 v["vs_faer_plain"] = compare(r, &run);
             }
             let fill = v

@@ -16,7 +16,7 @@
 //! Per step, from `Stepper::assemble` (the element arrays then go through the existing
 //! `pattern.scatter` and `dofs` exactly as the CPU ones do):
 //!
-//! ```ignore
+//! ```text
 //! relative_velocity(&state.u, &state.y, tau, &mut v);        // reused Vec
 //! gpu.assemble(&surface.nodes, &state.u, &v, kernel_params)?;
 //! pattern.scatter(gpu.element_matrix(), &mut values);

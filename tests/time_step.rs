@@ -137,3 +137,34 @@ fn volume_constraint_holds_volume() {
         dv_off[100]
     );
 }
+
+/// First order in τ on a fixed mesh: the Killing scene on sphere:1 (k = 2) to T = 0.5,
+/// against τ = 5e−4. Euler's error is O(τ), so the EOC of u(T), E_H(T) and E_kin(T) must
+/// be ≥ 0.8 (the bound). The nodal positions X(T) are not asserted: the BGN
+/// equation (K) slides the nodes tangentially by a τ-independent amount per step (README,
+/// `examples/bgn_creep.rs`), which spoils the EOC of X on coarse meshes.
+#[test]
+fn first_order_in_tau_on_the_killing_scene() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rows = fds_gpu::study::time_convergence(
+        "killing",
+        "sphere:1",
+        2,
+        &[0.04, 0.02, 0.01, 0.005, 0.0005],
+        0.5,
+        0,
+        dir.path(),
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    )
+    .expect("study");
+    assert_eq!(rows.len(), 4);
+    for r in &rows[1..] {
+        println!(
+            "τ = {}: err u {:.3e} (EOC {:.2}), E_H {:.3e} ({:.2}), E_kin {:.3e} ({:.2}), X EOC {:.2}",
+            r.tau, r.err_u, r.eoc[1], r.err_e_helfrich, r.eoc[2], r.err_e_kinetic, r.eoc[3], r.eoc[0]
+        );
+        for c in 1..4 {
+            assert!(r.eoc[c] >= 0.8, "τ = {}: EOC {:?} below 0.8", r.tau, r.eoc);
+        }
+    }
+}

@@ -101,9 +101,12 @@ enum StudyKind {
         /// End time.
         #[arg(long, default_value_t = 0.2)]
         t_end: f64,
-        /// BGN redistribution sweeps of each initial mesh (removes the first-step kick).
+        /// BGN redistribution sweeps of each initial mesh (re-projected onto the exact surface).
         #[arg(long, default_value_t = 0)]
         redistribute: usize,
+        /// Shape-relaxation pseudo-steps before t = 0 (removes the first-step kick).
+        #[arg(long, default_value_t = 0)]
+        relax: usize,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -125,8 +128,7 @@ enum StudyKind {
         /// End time.
         #[arg(long, default_value_t = 0.2)]
         t_end: f64,
-        /// BGN redistribution sweeps of the initial mesh (removes the first-step kick of
-        /// SPEC §9, whose size does not shrink with τ).
+        /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
         #[arg(long, default_value_t = 0)]
         redistribute: usize,
         /// Output directory.
@@ -261,11 +263,17 @@ struct RunArgs {
     /// surfaces) before step 0.
     #[arg(long)]
     redistribute: Option<usize>,
+    /// Shape relaxation before step 0: N pseudo-steps of the scheme whose velocity is reset
+    /// to u⁰ after each, so the discrete surface sheds the mesh-scale curvature noise of its
+    /// interpolated nodes (the first-step kick of SPEC §9) before the clock starts.
+    #[arg(long)]
+    relax: Option<usize>,
     /// Adaptive time stepping: a step that trips the stability guard is rejected and
     /// retried with τ/2; τ grows again (×1.5, up to --tau) after 10 accepted steps.
     #[arg(long)]
     adaptive: bool,
-    /// Linear solver: faer (default), faer-amd, faer-metis, umfpack, umfpack-amd.
+    /// Linear solver: auto (default: MUMPS where built with it, else faer), mumps, faer,
+    /// faer-amd, faer-metis, umfpack, umfpack-amd.
     #[arg(long)]
     solver: Option<String>,
     /// Reuse the last LU as GMRES preconditioner across steps: on or off (default).
@@ -323,6 +331,7 @@ impl RunArgs {
                 LiftArg::Smooth => fds_gpu::mesh::Lifting::Smooth,
             }),
             redistribute: self.redistribute,
+            relax: self.relax,
             adaptive: self.adaptive.then_some(true),
             solver: self.solver.clone(),
             backend: self.backend.clone(),
@@ -717,6 +726,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             tau_c,
             t_end,
             redistribute,
+            relax,
             out,
         } => {
             let lv = parse_levels(&levels)?;
@@ -733,6 +743,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                 tau_c,
                 t_end,
                 redistribute,
+                relax,
                 &out,
                 interrupt,
             )?;

@@ -168,3 +168,36 @@ fn first_order_in_tau_on_the_killing_scene() {
         }
     }
 }
+
+/// The first-step kick of the Killing scene is the bending force acting on the
+/// discrete-curvature noise of the interpolated sphere (O(h^{k−1}); with Be → ∞ it is gone),
+/// and `--relax` removes it: after relaxation ‖div_P u‖ in step 1 is at least a factor h
+/// below the unrelaxed kick (the kick is O(h^{k−1}), the smooth flow's error O(h^k)).
+#[test]
+fn relaxation_removes_the_killing_first_step_kick() {
+    let tmp = tempfile::tempdir().unwrap();
+    let h = 0.16464716006392044; // sphere:3
+    let mut e1 = Vec::new();
+    for relax in [0, 4] {
+        let dir = tmp.path().join(format!("r{relax}"));
+        let s = run(
+            &dir,
+            RunOptions {
+                relax: Some(relax),
+                ..opts("killing", "sphere:3", h * h * h, 2, false)
+            },
+        );
+        assert_eq!(s.status, "completed");
+        let div = Csv::read(&dir.join("diagnostics.csv")).col("div_error");
+        println!("relax {relax}: ‖div u‖ per step {div:?}");
+        // Step 0 is the Killing field itself, exactly divergence-free at any nodes.
+        assert!(div[0] < 1e-12, "div u⁰ = {:e}", div[0]);
+        e1.push(div[1]);
+    }
+    assert!(
+        e1[1] <= h * e1[0],
+        "relaxed {:e} vs kick {:e}",
+        e1[1],
+        e1[0]
+    );
+}

@@ -51,6 +51,8 @@ pub struct RunOptions {
     pub lift: Option<Lifting>,
     /// BGN redistribution sweeps of the initial mesh before step 0 (0: none).
     pub redistribute: Option<usize>,
+    /// Shape-relaxation pseudo-steps before step 0 (0: none).
+    pub relax: Option<usize>,
     /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
     pub adaptive: Option<bool>,
     /// Linear solver backend (auto, mumps, faer, faer-amd, faer-metis, umfpack, umfpack-amd).
@@ -137,6 +139,9 @@ pub struct RunConfig {
     /// Initial BGN redistribution sweeps.
     #[serde(default)]
     pub redistribute: usize,
+    /// Shape-relaxation pseudo-steps before step 0.
+    #[serde(default)]
+    pub relax: usize,
     /// Adaptive τ.
     #[serde(default)]
     pub adaptive: bool,
@@ -212,6 +217,7 @@ impl RunOptions {
             vtu,
             lift,
             redistribute,
+            relax,
             adaptive,
             solver,
             reuse_lu,
@@ -313,6 +319,7 @@ impl RunOptions {
             vtu: self.vtu.unwrap_or(true),
             lift: self.lift.unwrap_or(d.lift),
             redistribute: self.redistribute.unwrap_or(0),
+            relax: self.relax.unwrap_or(0),
             adaptive: self.adaptive.unwrap_or(false),
             solver: {
                 // `auto` is resolved here, so config.toml and summary.json name the backend.

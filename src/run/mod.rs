@@ -347,6 +347,34 @@ impl Run {
             .map_err(StepError::from)?;
         let mut notices = Vec::new();
         let backend = choose_backend(&config, &surface, &mut stepper, &mut notices)?;
+        // Shape relaxation (--relax): the interpolated nodes carry discrete-curvature noise of
+        // size h^{k−1}, which the bending force turns into a mesh-scale flow in step 1 (SPEC
+        // §9; measured: without bending the step-1 kick is gone). Pseudo-steps with u reset to
+        // u⁰ let the discrete surface relax that noise (a normal change of O(h^{k+1}), within
+        // the interpolation error) and reach BGN equilibrium, before t = 0.
+        if config.relax > 0 {
+            let scene = config.scenario;
+            for _ in 0..config.relax {
+                stepper.step(&mut surface, &mut state)?;
+                // u⁰ at the moved nodes (for the Killing field this keeps div_P u⁰ = 0).
+                state.u = surface
+                    .nodes
+                    .iter()
+                    .map(|&x| scene.initial_velocity(x))
+                    .collect();
+                state.y = vec![[0.0; 3]; n];
+            }
+            state.h = bgn_mean_curvature(&surface, &re_el)?;
+            state.step = 0;
+            state.t = 0.0;
+            state.prev_tau = 0.0;
+            state.lambda = 0.0;
+            state.p.iter_mut().for_each(|p| *p = 0.0);
+            notices.push(format!(
+                "relaxed the initial surface with {} pseudo-steps",
+                config.relax
+            ));
+        }
         let diag0 =
             diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
         let text = toml::to_string(&config).map_err(|e| RunError::OutDir {

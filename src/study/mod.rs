@@ -111,6 +111,7 @@ pub fn convergence(
     tau_c: f64,
     t_end: f64,
     redistribute: usize,
+    relax: usize,
     out: &Path,
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<StudyRow>, RunError> {
@@ -137,6 +138,7 @@ pub fn convergence(
                 tau: Some(t_end / steps as f64),
                 steps: Some(steps),
                 redistribute: Some(redistribute),
+                relax: Some(relax),
                 ..Default::default()
             },
             interrupt.clone(),

@@ -331,12 +331,12 @@ impl Run {
         };
         let re_el = ReferenceElement::new(config.order);
         let n = surface.velocity.n_nodes;
+        let scene = config.scenario;
+        let initial_u = |s: &Surface| -> Vec<Vec3> {
+            s.nodes.iter().map(|&x| scene.initial_velocity(x)).collect()
+        };
         let mut state = State {
-            u: surface
-                .nodes
-                .iter()
-                .map(|&x| config.scenario.initial_velocity(x))
-                .collect(),
+            u: initial_u(&surface),
             y: vec![[0.0; 3]; n],
             h: bgn_mean_curvature(&surface, &re_el)?,
             p: vec![0.0; surface.pressure.n_nodes],
@@ -353,15 +353,10 @@ impl Run {
         // u⁰ let the discrete surface relax that noise (a normal change of O(h^{k+1}), within
         // the interpolation error) and reach BGN equilibrium, before t = 0.
         if config.relax > 0 {
-            let scene = config.scenario;
             for _ in 0..config.relax {
                 stepper.step(&mut surface, &mut state)?;
                 // u⁰ at the moved nodes (for the Killing field this keeps div_P u⁰ = 0).
-                state.u = surface
-                    .nodes
-                    .iter()
-                    .map(|&x| scene.initial_velocity(x))
-                    .collect();
+                state.u = initial_u(&surface);
                 state.y = vec![[0.0; 3]; n];
             }
             state.h = bgn_mean_curvature(&surface, &re_el)?;

@@ -205,13 +205,7 @@ impl ReusingSolver {
             self.lu_current = true;
             return Ok(());
         }
-        if values.len() != self.values.len() {
-            return Err(SolveError::Numeric(format!(
-                "{} values for a pattern of {} entries",
-                values.len(),
-                self.values.len()
-            )));
-        }
+        super::check_values(values.len(), self.values.len())?;
         self.values.copy_from_slice(values);
         let costly = self.reuse.is_some_and(|o| o.cost_based) && self.gmres_time > self.factor_time;
         self.gmres_time = Duration::ZERO;
@@ -248,12 +242,7 @@ impl ReusingSolver {
         ncols: usize,
     ) -> Result<Vec<SolveInfo>, SolveError> {
         let n = self.n;
-        if rhs.len() != n * ncols {
-            return Err(SolveError::Numeric(format!(
-                "right-hand side of length {} for {n} × {ncols}",
-                rhs.len()
-            )));
-        }
+        super::check_rhs(rhs.len(), n, ncols)?;
         if !self.has_lu {
             return Err(SolveError::Numeric("solve before factorization".into()));
         }

@@ -329,13 +329,7 @@ impl LuSolver {
 
     /// Numeric factorization of the matrix with these values on the bound pattern.
     pub fn factor(&mut self, values: &[f64]) -> Result<(), SolveError> {
-        if values.len() != self.at_map.len() {
-            return Err(SolveError::Numeric(format!(
-                "{} values for a pattern of {} entries",
-                values.len(),
-                self.at_map.len()
-            )));
-        }
+        super::check_values(values.len(), self.at_map.len())?;
         for (v, &k) in self.at_values.iter_mut().zip(&self.at_map) {
             *v = values[k];
         }
@@ -368,12 +362,7 @@ impl LuSolver {
             return Err(SolveError::Numeric("solve before factorization".into()));
         }
         let n = self.structure.nrows();
-        if rhs.len() != n * ncols {
-            return Err(SolveError::Numeric(format!(
-                "right-hand side of length {} for {n} × {ncols}",
-                rhs.len()
-            )));
-        }
+        super::check_rhs(rhs.len(), n, ncols)?;
         let par = Par::rayon(0);
         if ncols > self.solve_mem_cols {
             self.solve_mem = mem(solve_in_place_scratch::<usize, f64>(n, ncols, par))?;

@@ -26,12 +26,7 @@ pub fn write_matrix_market(
     let e = io_err(path);
     let (m, n) = (structure.nrows(), structure.ncols());
     let nnz = structure.compute_nnz();
-    if values.len() != nnz {
-        return Err(SolveError::Numeric(format!(
-            "{} values for a pattern of {nnz} entries",
-            values.len()
-        )));
-    }
+    super::check_values(values.len(), nnz)?;
     let mut w = BufWriter::new(File::create(path).map_err(&e)?);
     writeln!(w, "%%MatrixMarket matrix coordinate real general").map_err(&e)?;
     writeln!(w, "% written by fds-gpu").map_err(&e)?;

@@ -69,3 +69,25 @@ pub enum SolveError {
         source: std::io::Error,
     },
 }
+
+/// Checks that a factorization gets one value per pattern entry.
+pub(crate) fn check_values(got: usize, nnz: usize) -> Result<(), SolveError> {
+    if got == nnz {
+        Ok(())
+    } else {
+        Err(SolveError::Numeric(format!(
+            "{got} values for a pattern of {nnz} entries"
+        )))
+    }
+}
+
+/// Checks that a right-hand side block is n × ncols.
+pub(crate) fn check_rhs(len: usize, n: usize, ncols: usize) -> Result<(), SolveError> {
+    if len == n * ncols {
+        Ok(())
+    } else {
+        Err(SolveError::Numeric(format!(
+            "right-hand side of length {len} for {n} × {ncols}"
+        )))
+    }
+}

@@ -155,13 +155,7 @@ impl MumpsSolver {
     /// Numeric factorization; when the delayed pivots overflow the estimated work space,
     /// it is doubled and the factorization repeated (up to four times).
     pub fn factor(&mut self, values: &[f64]) -> Result<(), SolveError> {
-        if values.len() != self.values.len() {
-            return Err(SolveError::Numeric(format!(
-                "{} values for a pattern of {} entries",
-                values.len(),
-                self.values.len()
-            )));
-        }
+        super::check_values(values.len(), self.values.len())?;
         self.values.copy_from_slice(values);
         self.factored = false;
         let _g = MUMPS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
@@ -201,12 +195,7 @@ impl MumpsSolver {
             return Err(SolveError::Numeric("solve before factorization".into()));
         }
         let n = self.structure.nrows();
-        if rhs.len() != n * ncols {
-            return Err(SolveError::Numeric(format!(
-                "right-hand side of length {} for {n} × {ncols}",
-                rhs.len()
-            )));
-        }
+        super::check_rhs(rhs.len(), n, ncols)?;
         if ncols == 0 {
             return Ok(());
         }

@@ -203,13 +203,7 @@ impl UmfpackSolver {
 
     /// Numeric factorization.
     pub fn factor(&mut self, values: &[f64]) -> Result<(), SolveError> {
-        if values.len() != self.ax.len() {
-            return Err(SolveError::Numeric(format!(
-                "{} values for a pattern of {} entries",
-                values.len(),
-                self.ax.len()
-            )));
-        }
+        super::check_values(values.len(), self.ax.len())?;
         self.ax.copy_from_slice(values);
         self.lu_nnz = None;
         // SAFETY: the old Numeric (if any) is ours; the new one is built from the arrays
@@ -257,12 +251,7 @@ impl UmfpackSolver {
             return Err(SolveError::Numeric("solve before factorization".into()));
         }
         let n = self.structure.nrows();
-        if rhs.len() != n * ncols {
-            return Err(SolveError::Numeric(format!(
-                "right-hand side of length {} for {n} × {ncols}",
-                rhs.len()
-            )));
-        }
+        super::check_rhs(rhs.len(), n, ncols)?;
         for col in rhs.chunks_exact_mut(n.max(1)).take(ncols) {
             // SAFETY: x, col have n entries, wi n and w 5n (enough with or without
             // refinement); Numeric belongs to these arrays.

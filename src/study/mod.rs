@@ -45,23 +45,9 @@ pub struct StudyRow {
     pub status: String,
 }
 
-/// Runs one configuration quietly (no VTU) in `dir` and returns its summary, whatever
-/// its status.
-fn run_any(
-    dir: &Path,
-    mut opts: RunOptions,
-    interrupt: Arc<AtomicBool>,
-) -> Result<Summary, RunError> {
-    opts.out = Some(dir.to_path_buf());
-    opts.quiet = Some(true);
-    opts.vtu = Some(false);
-    let cfg = opts.resolve()?;
-    let mut r = Run::new(cfg, interrupt)?;
-    r.execute(&mut |_| {})
-}
-
-/// As [`run_one`], also returning the run (its final surface and state).
-fn run_state(
+/// Runs one configuration quietly (no VTU) in `dir`; returns its summary, whatever its
+/// status, and the run (its final surface and state).
+fn run_with_state(
     dir: &Path,
     mut opts: RunOptions,
     interrupt: Arc<AtomicBool>,
@@ -72,6 +58,21 @@ fn run_state(
     let cfg = opts.resolve()?;
     let mut r = Run::new(cfg, interrupt)?;
     let s = r.execute(&mut |_| {})?;
+    Ok((s, r))
+}
+
+/// As [`run_with_state`], the summary only.
+fn run_any(dir: &Path, opts: RunOptions, interrupt: Arc<AtomicBool>) -> Result<Summary, RunError> {
+    run_with_state(dir, opts, interrupt).map(|(s, _)| s)
+}
+
+/// As [`run_with_state`], but a run that did not complete is an error of the study.
+fn run_state(
+    dir: &Path,
+    opts: RunOptions,
+    interrupt: Arc<AtomicBool>,
+) -> Result<(Summary, Run), RunError> {
+    let (s, r) = run_with_state(dir, opts, interrupt)?;
     if s.status != "completed" {
         return Err(RunError::StudyRun {
             dir: dir.display().to_string(),
@@ -81,16 +82,9 @@ fn run_state(
     Ok((s, r))
 }
 
-/// As [`run_any`], but a run that did not complete is an error of the study.
+/// As [`run_state`], the summary only.
 fn run_one(dir: &Path, opts: RunOptions, interrupt: Arc<AtomicBool>) -> Result<Summary, RunError> {
-    let s = run_any(dir, opts, interrupt)?;
-    if s.status != "completed" {
-        return Err(RunError::StudyRun {
-            dir: dir.display().to_string(),
-            status: s.status,
-        });
-    }
-    Ok(s)
+    run_state(dir, opts, interrupt).map(|(s, _)| s)
 }
 
 /// The built-in mesh of `scenario` at icosphere level `l`.

@@ -615,7 +615,7 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
             }
             let h: Vec<f64> = lv.iter().map(|l| l.h).collect();
             println!("unit sphere, k = {k}");
-            println!("{:>5} {:>9} {:>7} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5}", "level", "h", "tris", "|dA|", "eoc", "|dV|", "eoc", "nu", "eoc", "B+P", "eoc", "H+2", "eoc");
+            println!("{:>5} {:>9} {:>7} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10} {:>5}", "level", "h", "tris", "|dA|", "eoc", "|dV|", "eoc", "nu", "eoc", "B+P", "eoc", "H-H_ex", "eoc");
             let cols: Vec<Vec<f64>> = vec![
                 lv.iter().map(|l| l.area_error).collect(),
                 lv.iter().map(|l| l.volume_error).collect(),
@@ -640,7 +640,8 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
             let hp: Vec<f64> = pv.iter().map(|l| l.h).collect();
             let ea: Vec<f64> = pv.iter().map(|l| l.area_error).collect();
             let ev: Vec<f64> = pv.iter().map(|l| l.volume_error).collect();
-            let (oa, ov) = (eoc(&hp, &ea), eoc(&hp, &ev));
+            let eh: Vec<f64> = pv.iter().map(|l| l.curvature_error).collect();
+            let (oa, ov, oh) = (eoc(&hp, &ea), eoc(&hp, &ev), eoc(&hp, &eh));
             for (i, l) in pv.iter().enumerate() {
                 let f = |e: &Vec<f64>| {
                     if i == 0 {
@@ -650,14 +651,20 @@ fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()
                     }
                 };
                 println!(
-                    "{:>5} {:>9.5} {:>7} {:>10.3e} {:>5} {:>10.3e} {:>5}",
+                    "{:>5} {:>9.5} {:>7} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10.3e} {:>5}",
                     l.level,
                     l.h,
                     l.triangles,
                     ea[i],
                     f(&oa),
                     ev[i],
-                    f(&ov)
+                    f(&ov),
+                    "",
+                    "",
+                    "",
+                    "",
+                    eh[i],
+                    f(&oh)
                 );
             }
         }

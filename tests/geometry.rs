@@ -1,5 +1,6 @@
 //! Foundation acceptance: geometry of the curved P_k sphere converges at the rates of
-//! SPEC §8 (area, volume ≥ k+1; ν ≥ k; B + P ≥ k−1; discrete H ≥ k−1), each with the
+//! SPEC §8 (area, volume ≥ k+1; ν ≥ k; B + P ≥ k−1; discrete H ≥ k−1, the last also on the
+//! perturbed sphere against its exact mean curvature), each with the
 //! issue's 0.3 allowance, measured on the asymptotic EOC (levels 3→4).
 
 use fds_gpu::verify::geometry::{eoc, perturbed_level, perturbed_sphere_exact, sphere_level};
@@ -49,9 +50,14 @@ fn perturbed_sphere_area_volume_converge() {
         let h: Vec<f64> = lv.iter().map(|l| l.h).collect();
         let ea: Vec<f64> = lv.iter().map(|l| l.area_error).collect();
         let ev: Vec<f64> = lv.iter().map(|l| l.volume_error).collect();
-        let (oa, ov) = (eoc(&h, &ea), eoc(&h, &ev));
+        let eh: Vec<f64> = lv.iter().map(|l| l.curvature_error).collect();
+        let (oa, ov, oh) = (eoc(&h, &ea), eoc(&h, &ev), eoc(&h, &eh));
         println!("k={k}: area errors {ea:?} eoc {oa:?}; volume errors {ev:?} eoc {ov:?}");
+        println!("k={k}: discrete H errors {eh:?} eoc {oh:?}");
         let kf = k as f64;
         assert!(*oa.last().unwrap() >= kf + 1.0 - 0.3 && *ov.last().unwrap() >= kf + 1.0 - 0.3);
+        // The discrete H of (N)+(K) (Dziuk's weak Laplacian of X) converges like h^{k−1} on
+        // a generic curved P_k surface; the sphere's k = 2 superconvergence (h²) is absent.
+        assert!(*oh.last().unwrap() >= kf - 1.0 - 0.3);
     }
 }

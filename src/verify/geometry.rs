@@ -25,7 +25,7 @@ pub struct GeometryLevel {
     pub normal_error: f64,
     /// ‖B + P‖_{L²} (unit sphere only, else NaN).
     pub shape_error: f64,
-    /// ‖H + 2‖_{L²} for the discrete H (unit sphere only, else NaN).
+    /// ‖H_h − H‖_{L²} for the discrete H (H = −2 on the unit sphere).
     pub curvature_error: f64,
 }
 
@@ -124,21 +124,7 @@ pub fn sphere_level(level: usize, k: usize) -> Result<GeometryLevel, CurvatureEr
             eb += g.da * bp;
         }
     }
-    let h_nodal = discrete_mean_curvature(&s, &re)?;
-    let mut eh = 0.0;
-    let nl = re.n_nodes();
-    for e in 0..s.n_cells() {
-        s.cell_nodes(e, &mut nodes);
-        let geo = ElementGeometry::compute(&re, &nodes)
-            .ok_or(crate::assembly::scalar::DegenerateElement { element: e })?;
-        let cell = s.velocity.cell(e);
-        for (q, g) in geo.points.iter().enumerate() {
-            let hq: f64 = (0..nl)
-                .map(|j| re.evals[q].values[j] * h_nodal[cell[j]])
-                .sum();
-            eh += g.da * (hq + 2.0).powi(2);
-        }
-    }
+    let curvature_error = discrete_curvature_error(&s, &re, |_| -2.0)?;
     Ok(GeometryLevel {
         level,
         order: k,
@@ -148,11 +134,82 @@ pub fn sphere_level(level: usize, k: usize) -> Result<GeometryLevel, CurvatureEr
         volume_error: (v - 4.0 * pi / 3.0).abs(),
         normal_error: en.sqrt(),
         shape_error: eb.sqrt(),
-        curvature_error: eh.sqrt(),
+        curvature_error,
     })
 }
 
-/// Area and volume errors on the perturbed sphere at one level and order.
+/// Level-set function of the perturbed sphere, F(x) = |x| − r(x/|x|) with
+/// r(s) = 1 + r₀ s_x (4 s_z² − 1): cos θ sin 3ψ = s_x (4 s_z² − 1) is a polynomial in the
+/// unit vector s, so F is smooth away from the origin (no pole singularity of (θ, ψ)).
+fn perturbed_level_set(x: [f64; 3]) -> f64 {
+    let r = norm(x);
+    let (sx, sz) = (x[0] / r, x[2] / r);
+    r - 1.0 - PERTURBATION * sx * (4.0 * sz * sz - 1.0)
+}
+
+/// Exact mean curvature H = tr B = −div(∇F/|∇F|) of the perturbed sphere (SPEC §3's sign:
+/// −2 on the unit sphere) at the level set of F through x, from central differences of F:
+/// H = −(|∇F|² ΔF − ∇Fᵀ(∇²F)∇F)/|∇F|³. The step δ = 1e−4 gives a truncation error
+/// O(δ²) ≈ 1e−8 and a round-off error O(ε/δ²) ≈ 1e−8, far below the errors measured.
+pub fn perturbed_sphere_mean_curvature(x: [f64; 3]) -> f64 {
+    let d = 1e-4;
+    // F at x + s_i e_i + s_j e_j (i = j allowed: then a step 2δ for the diagonal).
+    let off = |i: usize, si: f64, j: usize, sj: f64| {
+        let mut y = x;
+        y[i] += si;
+        y[j] += sj;
+        perturbed_level_set(y)
+    };
+    let mut g = [0.0; 3];
+    let mut hess = [[0.0; 3]; 3];
+    for i in 0..3 {
+        g[i] = (off(i, d, i, 0.0) - off(i, -d, i, 0.0)) / (2.0 * d);
+        for j in 0..=i {
+            hess[i][j] = (off(i, d, j, d) - off(i, d, j, -d) - off(i, -d, j, d)
+                + off(i, -d, j, -d))
+                / (4.0 * d * d);
+            hess[j][i] = hess[i][j];
+        }
+    }
+    let gn2 = dot(g, g);
+    let lap = hess[0][0] + hess[1][1] + hess[2][2];
+    let mut ghg = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            ghg += g[i] * hess[i][j] * g[j];
+        }
+    }
+    -(gn2 * lap - ghg) / gn2.powf(1.5)
+}
+
+/// ‖H_h − H‖_{L²(S_h)} of the scheme's discrete H (the (N)+(K) system with u = 0) against
+/// the exact mean curvature at each quadrature point.
+fn discrete_curvature_error(
+    s: &Surface,
+    re: &ReferenceElement,
+    exact: impl Fn([f64; 3]) -> f64,
+) -> Result<f64, CurvatureError> {
+    let h_nodal = discrete_mean_curvature(s, re)?;
+    let mut eh = 0.0;
+    let nl = re.n_nodes();
+    let mut nodes = Vec::new();
+    for e in 0..s.n_cells() {
+        s.cell_nodes(e, &mut nodes);
+        let geo = ElementGeometry::compute(re, &nodes)
+            .ok_or(crate::assembly::scalar::DegenerateElement { element: e })?;
+        let cell = s.velocity.cell(e);
+        for (q, g) in geo.points.iter().enumerate() {
+            let hq: f64 = (0..nl)
+                .map(|j| re.evals[q].values[j] * h_nodal[cell[j]])
+                .sum();
+            eh += g.da * (hq - exact(g.x)).powi(2);
+        }
+    }
+    Ok(eh.sqrt())
+}
+
+/// Area, volume and discrete-H errors on the perturbed sphere at one level and order
+/// (`None` for an inverted element or a singular curvature system).
 pub fn perturbed_level(level: usize, k: usize, exact: (f64, f64)) -> Option<GeometryLevel> {
     let s = Surface::new(
         "perturbed-sphere",
@@ -162,6 +219,8 @@ pub fn perturbed_level(level: usize, k: usize, exact: (f64, f64)) -> Option<Geom
     );
     let re = ReferenceElement::new(k);
     let (a, v) = area_volume(&s, &re)?;
+    let curvature_error =
+        discrete_curvature_error(&s, &re, perturbed_sphere_mean_curvature).ok()?;
     Some(GeometryLevel {
         level,
         order: k,
@@ -171,7 +230,7 @@ pub fn perturbed_level(level: usize, k: usize, exact: (f64, f64)) -> Option<Geom
         volume_error: (v - exact.1).abs(),
         normal_error: f64::NAN,
         shape_error: f64::NAN,
-        curvature_error: f64::NAN,
+        curvature_error,
     })
 }
 

@@ -291,30 +291,46 @@ struct FrameFields {
     nu: Vec<f64>,
 }
 
-/// Nodal normals (average of the element normals at the node) and the pressure
-/// interpolated to the P_k nodes.
-fn frame_fields(surface: &Surface, re: &ReferenceElement, state: &State) -> FrameFields {
+/// Unit nodal normals of the P_k nodes: the average of the normals of the elements that
+/// share the node (the normal itself is discontinuous across element edges, SPEC §3).
+pub fn nodal_normals(surface: &Surface, re: &ReferenceElement) -> Vec<Vec3> {
     let n = surface.velocity.n_nodes;
     let mut nsum = vec![[0.0; 3]; n];
-    let mut psum = vec![0.0; n];
-    let mut count = vec![0.0f64; n];
-    let ref_nodes = re.basis.nodes().to_vec();
-    let evals: Vec<_> = ref_nodes.iter().map(|&x| re.basis.eval(x)).collect();
-    let pvals: Vec<_> = ref_nodes
-        .iter()
-        .map(|&x| re.pressure_basis.eval(x).values)
-        .collect();
+    let evals: Vec<_> = re.basis.nodes().iter().map(|&x| re.basis.eval(x)).collect();
     let mut nodes = Vec::new();
     for e in 0..surface.n_cells() {
         surface.cell_nodes(e, &mut nodes);
-        let cell = surface.velocity.cell(e);
-        let pcell = surface.pressure.cell(e);
-        for (l, &g) in cell.iter().enumerate() {
+        for (l, &g) in surface.velocity.cell(e).iter().enumerate() {
             if let Some(geo) = point_geometry(&evals[l], &nodes, 1.0) {
                 for c in 0..3 {
                     nsum[g][c] += geo.normal[c];
                 }
             }
+        }
+    }
+    nsum.iter()
+        .map(|v| {
+            let m = crate::fe::geometry::norm(*v).max(f64::MIN_POSITIVE);
+            [v[0] / m, v[1] / m, v[2] / m]
+        })
+        .collect()
+}
+
+/// Nodal normals and the pressure interpolated to the P_k nodes.
+fn frame_fields(surface: &Surface, re: &ReferenceElement, state: &State) -> FrameFields {
+    let n = surface.velocity.n_nodes;
+    let normals = nodal_normals(surface, re);
+    let mut psum = vec![0.0; n];
+    let mut count = vec![0.0f64; n];
+    let ref_nodes = re.basis.nodes().to_vec();
+    let pvals: Vec<_> = ref_nodes
+        .iter()
+        .map(|&x| re.pressure_basis.eval(x).values)
+        .collect();
+    for e in 0..surface.n_cells() {
+        let cell = surface.velocity.cell(e);
+        let pcell = surface.pressure.cell(e);
+        for (l, &g) in cell.iter().enumerate() {
             psum[g] += pcell
                 .iter()
                 .enumerate()
@@ -331,8 +347,7 @@ fn frame_fields(surface: &Surface, re: &ReferenceElement, state: &State) -> Fram
         nu: Vec::with_capacity(3 * n),
     };
     for g in 0..n {
-        let m = crate::fe::geometry::norm(nsum[g]).max(f64::MIN_POSITIVE);
-        let nu = [nsum[g][0] / m, nsum[g][1] / m, nsum[g][2] / m];
+        let nu = normals[g];
         let u = state.u[g];
         let un = crate::fe::geometry::dot(u, nu);
         out.u.extend_from_slice(&u);

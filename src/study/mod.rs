@@ -219,8 +219,9 @@ pub fn write_convergence(out: &Path, rows: &[StudyRow]) -> Result<(), RunError> 
 }
 
 /// Time-step study at a fixed mesh against the finest τ: RMS nodal errors of X(T) and u(T)
-/// (one mesh, so nodes correspond) and the errors of E_H(T), E_kin(T), with EOCs and wall
-/// times; writes time_convergence.csv. The BGN equation (K) moves unredistributed nodes
+/// (one mesh, so nodes correspond), the errors of E_H(T), E_kin(T), and the shape error
+/// (the normal part of X(T) − X_ref(T)), with EOCs and wall times; writes
+/// time_convergence.csv. The BGN equation (K) moves unredistributed nodes
 /// tangentially to its equilibrium in the first step whatever τ is (SPEC §9);
 /// `redistribute` > 0 starts from a BGN-redistributed mesh instead.
 pub fn time_convergence(
@@ -239,8 +240,10 @@ pub fn time_convergence(
         e_kin: f64,
         nodes: Vec<Vec3>,
         u: Vec<Vec3>,
+        normals: Vec<Vec3>,
         wall: f64,
     }
+    let re = crate::fe::geometry::ReferenceElement::new(order);
     let mut finals = Vec::new();
     for (i, &tau) in taus.iter().enumerate() {
         let steps = (t_end / tau).round().max(1.0) as usize;
@@ -263,6 +266,7 @@ pub fn time_convergence(
             e_kin: s.e_kinetic_final,
             nodes: run.surface.nodes.clone(),
             u: run.state.u.clone(),
+            normals: crate::run::output::nodal_normals(&run.surface, &re),
             wall: s.wall_seconds,
         });
     }
@@ -279,6 +283,19 @@ pub fn time_convergence(
             / a.len().max(1) as f64)
             .sqrt()
     };
+    // BGN moves the nodes tangentially by amounts that depend on the step count (README),
+    // and tangential node positions carry no physics; the normal part of the nodal
+    // difference, (X − X_ref)·ν_ref, measures the shape (a tangential offset δ enters it
+    // only at O(|δ|² κ)).
+    let shape = |a: &[Vec3]| {
+        (a.iter()
+            .zip(&r.nodes)
+            .zip(&r.normals)
+            .map(|((x, y), n)| (0..3).map(|c| (x[c] - y[c]) * n[c]).sum::<f64>().powi(2))
+            .sum::<f64>()
+            / a.len().max(1) as f64)
+            .sqrt()
+    };
     let mut rows: Vec<TimeRow> = finals[..finals.len() - 1]
         .iter()
         .map(|f| TimeRow {
@@ -287,27 +304,39 @@ pub fn time_convergence(
             err_u: rms(&f.u, &r.u),
             err_e_helfrich: (f.e_h - r.e_h).abs(),
             err_e_kinetic: (f.e_kin - r.e_kin).abs(),
-            eoc: [f64::NAN; 4],
+            err_shape: shape(&f.nodes),
+            eoc: [f64::NAN; 5],
             wall_seconds: f.wall,
         })
         .collect();
     for i in 1..rows.len() {
         let lr = (rows[i - 1].tau / rows[i].tau).ln();
         let (a, b) = (rows[i - 1].errors(), rows[i].errors());
-        for c in 0..4 {
+        for c in 0..5 {
             rows[i].eoc[c] = (a[c] / b[c]).ln() / lr;
         }
     }
     let mut text = format!(
-        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference\n\
-         tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,wall_s\n",
+        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref\n\
+         tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,wall_s\n",
         r.tau
     );
     for w in &rows {
         let e = w.errors();
         text.push_str(&format!(
-            "{},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:.2}\n",
-            w.tau, e[0], w.eoc[0], e[1], w.eoc[1], e[2], w.eoc[2], e[3], w.eoc[3], w.wall_seconds
+            "{},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:.2}\n",
+            w.tau,
+            e[0],
+            w.eoc[0],
+            e[1],
+            w.eoc[1],
+            e[2],
+            w.eoc[2],
+            e[3],
+            w.eoc[3],
+            e[4],
+            w.eoc[4],
+            w.wall_seconds
         ));
     }
     crate::io::atomic::write_atomic(&out.join("time_convergence.csv"), text.as_bytes())?;
@@ -328,20 +357,24 @@ pub struct TimeRow {
     pub err_e_helfrich: f64,
     /// |E_kin(T) − E_kin,ref(T)|.
     pub err_e_kinetic: f64,
-    /// EOCs of the four errors, in that order (NaN in the first row).
-    pub eoc: [f64; 4],
+    /// RMS over the nodes of (X(T) − X_ref(T))·ν_ref: the shape error without the
+    /// tangential node positions.
+    pub err_shape: f64,
+    /// EOCs of the five errors, in the order of `errors` (NaN in the first row).
+    pub eoc: [f64; 5],
     /// Wall seconds of the run.
     pub wall_seconds: f64,
 }
 
 impl TimeRow {
-    /// The four errors in the order of `eoc`.
-    pub fn errors(&self) -> [f64; 4] {
+    /// The errors in the order of `eoc`: X, u, E_H, E_kin, shape.
+    pub fn errors(&self) -> [f64; 5] {
         [
             self.err_x,
             self.err_u,
             self.err_e_helfrich,
             self.err_e_kinetic,
+            self.err_shape,
         ]
     }
 }

@@ -61,3 +61,53 @@ fn perturbed_sphere_area_volume_converge() {
         assert!(*oh.last().unwrap() >= kf - 1.0 - 0.3);
     }
 }
+
+/// The exact mean curvature used above (level-set form) against an independent evaluation
+/// from the parametrization X(θ, ψ) = r X_S and its fundamental forms,
+/// H = (E N − 2F M + G L)/(EG − F²) with E = X_θ·X_θ, L = X_θθ·ν, …, at points away from
+/// the poles. Both use central differences (step 1e−4), so they agree to about 1e−6.
+#[test]
+fn perturbed_sphere_exact_curvature_matches_the_parametrization() {
+    use fds_gpu::verify::geometry::perturbed_sphere_mean_curvature;
+    let x = |th: f64, ps: f64| {
+        let r = 1.0 + 0.4 * th.cos() * (3.0 * ps).sin();
+        [
+            r * ps.sin() * th.cos(),
+            r * ps.sin() * th.sin(),
+            r * ps.cos(),
+        ]
+    };
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let d = 1e-4;
+    for &(th, ps) in &[(0.7, 1.1), (2.5, 0.4), (-1.9, 2.6), (0.0, 1.3)] {
+        let xt = sub(x(th + d, ps), x(th - d, ps)).map(|v| v / (2.0 * d));
+        let xp = sub(x(th, ps + d), x(th, ps - d)).map(|v| v / (2.0 * d));
+        let x0 = x(th, ps);
+        let second =
+            |a: [f64; 3], b: [f64; 3]| [0, 1, 2].map(|c| (a[c] - 2.0 * x0[c] + b[c]) / (d * d));
+        let xtt = second(x(th + d, ps), x(th - d, ps));
+        let xpp = second(x(th, ps + d), x(th, ps - d));
+        let xtp = [0, 1, 2].map(|c| {
+            (x(th + d, ps + d)[c] - x(th + d, ps - d)[c] - x(th - d, ps + d)[c]
+                + x(th - d, ps - d)[c])
+                / (4.0 * d * d)
+        });
+        // Outward normal X_ψ × X_θ (the orientation of `perturbed_sphere_exact`).
+        let n = [
+            xp[1] * xt[2] - xp[2] * xt[1],
+            xp[2] * xt[0] - xp[0] * xt[2],
+            xp[0] * xt[1] - xp[1] * xt[0],
+        ];
+        let nn = dot(n, n).sqrt();
+        let n = n.map(|v| v / nn);
+        let (e, f, g) = (dot(xt, xt), dot(xt, xp), dot(xp, xp));
+        let (l, m, nf) = (dot(xtt, n), dot(xtp, n), dot(xpp, n));
+        let h_param = (e * nf - 2.0 * f * m + g * l) / (e * g - f * f);
+        let h_level = perturbed_sphere_mean_curvature(x0);
+        println!(
+            "θ = {th}, ψ = {ps}: H = {h_param:.9} (parametrization), {h_level:.9} (level set)"
+        );
+        assert!((h_param - h_level).abs() < 1e-5, "{h_param} vs {h_level}");
+    }
+}

@@ -1,5 +1,7 @@
 //! BGN tangential creep: repeats the redistribution step of (N)+(K) with u = 0 (what one
-//! time step does to the nodes in the limit τ → 0) and prints max|Y| per sweep. A mesh in
+//! time step does to the nodes in the limit τ → 0) and prints max|Y| per sweep and the
+//! relative area change (BGN's Dirichlet-energy minimisation lowers the area; with the
+//! constraint (Y·ν, h) = 0 only weak, the shape itself slowly changes). A mesh in
 //! BGN equilibrium would give Y → 0; on the P_k meshes here the nodes keep sliding by a
 //! τ-independent amount per step, which is what limits the τ-convergence study (README).
 //!
@@ -18,7 +20,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut s, _) = load_surface(mesh, k)?;
     let re = ReferenceElement::new(k);
     println!("# {mesh}, k = {k}, h = {:.4}", s.mesh_size());
-    println!("sweep,max_abs_y");
+    let area0 = fds_gpu::scheme::step::surface_area(&s, &re);
+    println!("sweep,max_abs_y,area_change");
     for it in 0..sweeps {
         let (_, y) = bgn_system(&s, &re)?;
         let m = y
@@ -26,7 +29,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
             .fold(0.0, f64::max);
         if it % 25 == 0 || it + 1 == sweeps || m < 1e-13 {
-            println!("{it},{m:e}");
+            let da = fds_gpu::scheme::step::surface_area(&s, &re) / area0 - 1.0;
+            println!("{it},{m:e},{da:e}");
         }
         if m < 1e-13 {
             break;

@@ -7,12 +7,12 @@
 //! right side is read off the assembled element kernel (its u–H block is −(τ/Be) F), so
 //! a wrong sign, a missing β term or a wrong ∇_S(ν·φ) shows as a gap that does not shrink.
 
-use crate::assembly::scalar::DegenerateElement;
 use crate::assembly::step::{step_element, ElementOutput, KernelParams, StepLayout, FIELDS};
-use crate::fe::geometry::{ElementGeometry, ReferenceElement, Vec3};
+use crate::fe::geometry::{ReferenceElement, Vec3};
 use crate::mesh::builtin::{icosphere, ExactSurface};
 use crate::mesh::Surface;
 use crate::scheme::curvature::{discrete_mean_curvature, CurvatureError};
+use crate::verify::geometry::integrate_discrete_h;
 
 /// One level of the comparison.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -46,21 +46,7 @@ pub fn test_field(x: Vec3) -> Vec3 {
 
 /// ½∫H² with the scheme's discrete H.
 fn half_willmore(s: &Surface, re: &ReferenceElement) -> Result<f64, CurvatureError> {
-    let h = discrete_mean_curvature(s, re)?;
-    let mut e = 0.0;
-    let mut nodes = Vec::new();
-    for c in 0..s.n_cells() {
-        s.cell_nodes(c, &mut nodes);
-        let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: c })?;
-        let cell = s.velocity.cell(c);
-        for (q, g) in geo.points.iter().enumerate() {
-            let hq: f64 = (0..cell.len())
-                .map(|j| re.evals[q].values[j] * h[cell[j]])
-                .sum();
-            e += 0.5 * g.da * hq * hq;
-        }
-    }
-    Ok(e)
+    integrate_discrete_h(s, re, |hq, _| 0.5 * hq * hq)
 }
 
 /// Both sides on perturbed-sphere:`level` with order `k`, for the field `test_field`.

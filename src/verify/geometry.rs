@@ -1,6 +1,6 @@
 //! Geometry convergence on the unit sphere and the perturbed sphere (issue: foundation).
 
-use crate::fe::geometry::{dot, norm, ElementGeometry, ReferenceElement};
+use crate::fe::geometry::{dot, norm, ElementGeometry, QuadPointGeometry, ReferenceElement};
 use crate::mesh::builtin::{icosphere, perturbed_radius, ExactSurface, PERTURBATION};
 use crate::mesh::Surface;
 use crate::scheme::curvature::{discrete_mean_curvature, CurvatureError};
@@ -182,15 +182,15 @@ pub fn perturbed_sphere_mean_curvature(x: [f64; 3]) -> f64 {
     -(gn2 * lap - ghg) / gn2.powf(1.5)
 }
 
-/// ‖H_h − H‖_{L²(S_h)} of the scheme's discrete H (the (N)+(K) system with u = 0) against
-/// the exact mean curvature at each quadrature point.
-fn discrete_curvature_error(
+/// ∫ f(H_h, point) over the surface, with H_h the scheme's discrete H (the (N)+(K) system
+/// with u = 0) interpolated to each quadrature point.
+pub fn integrate_discrete_h(
     s: &Surface,
     re: &ReferenceElement,
-    exact: impl Fn([f64; 3]) -> f64,
+    f: impl Fn(f64, &QuadPointGeometry) -> f64,
 ) -> Result<f64, CurvatureError> {
     let h_nodal = discrete_mean_curvature(s, re)?;
-    let mut eh = 0.0;
+    let mut sum = 0.0;
     let nl = re.n_nodes();
     let mut nodes = Vec::new();
     for e in 0..s.n_cells() {
@@ -202,10 +202,20 @@ fn discrete_curvature_error(
             let hq: f64 = (0..nl)
                 .map(|j| re.evals[q].values[j] * h_nodal[cell[j]])
                 .sum();
-            eh += g.da * (hq - exact(g.x)).powi(2);
+            sum += g.da * f(hq, g);
         }
     }
-    Ok(eh.sqrt())
+    Ok(sum)
+}
+
+/// ‖H_h − H‖_{L²(S_h)} of the scheme's discrete H against the exact mean curvature at each
+/// quadrature point.
+fn discrete_curvature_error(
+    s: &Surface,
+    re: &ReferenceElement,
+    exact: impl Fn([f64; 3]) -> f64,
+) -> Result<f64, CurvatureError> {
+    Ok(integrate_discrete_h(s, re, |hq, g| (hq - exact(g.x)).powi(2))?.sqrt())
 }
 
 /// Area, volume and discrete-H errors on the perturbed sphere at one level and order

@@ -240,11 +240,12 @@ pub fn time_convergence(
         e_kin: f64,
         nodes: Vec<Vec3>,
         u: Vec<Vec3>,
-        normals: Vec<Vec3>,
         wall: f64,
     }
     let re = crate::fe::geometry::ReferenceElement::new(order);
     let mut finals = Vec::new();
+    // Nodal normals of the reference's final surface (the last run), for the shape error.
+    let mut ref_normals = Vec::new();
     for (i, &tau) in taus.iter().enumerate() {
         let steps = (t_end / tau).round().max(1.0) as usize;
         let (s, run) = run_state(
@@ -266,35 +267,38 @@ pub fn time_convergence(
             e_kin: s.e_kinetic_final,
             nodes: run.surface.nodes.clone(),
             u: run.state.u.clone(),
-            normals: crate::run::output::nodal_normals(&run.surface, &re),
             wall: s.wall_seconds,
         });
+        if i + 1 == taus.len() {
+            ref_normals = crate::run::output::nodal_normals(&run.surface, &re);
+        }
     }
     let Some(r) = finals.last() else {
         return Ok(Vec::new());
     };
     // Same mesh, same connectivity: the nodal values of X and u at T are the states of one
     // differential-algebraic system, so their difference measures the time error alone.
+    let root_mean = |sq: Vec<f64>| (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt();
     let rms = |a: &[Vec3], b: &[Vec3]| {
-        (a.iter()
-            .zip(b)
-            .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).powi(2)).sum::<f64>())
-            .sum::<f64>()
-            / a.len().max(1) as f64)
-            .sqrt()
+        root_mean(
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).powi(2)).sum())
+                .collect(),
+        )
     };
     // BGN moves the nodes tangentially by amounts that depend on the step count (README),
     // and tangential node positions carry no physics; the normal part of the nodal
     // difference, (X − X_ref)·ν_ref, measures the shape (a tangential offset δ enters it
     // only at O(|δ|² κ)).
     let shape = |a: &[Vec3]| {
-        (a.iter()
-            .zip(&r.nodes)
-            .zip(&r.normals)
-            .map(|((x, y), n)| (0..3).map(|c| (x[c] - y[c]) * n[c]).sum::<f64>().powi(2))
-            .sum::<f64>()
-            / a.len().max(1) as f64)
-            .sqrt()
+        root_mean(
+            a.iter()
+                .zip(&r.nodes)
+                .zip(&ref_normals)
+                .map(|((x, y), n)| (0..3).map(|c| (x[c] - y[c]) * n[c]).sum::<f64>().powi(2))
+                .collect(),
+        )
     };
     let mut rows: Vec<TimeRow> = finals[..finals.len() - 1]
         .iter()
@@ -312,7 +316,7 @@ pub fn time_convergence(
     for i in 1..rows.len() {
         let lr = (rows[i - 1].tau / rows[i].tau).ln();
         let (a, b) = (rows[i - 1].errors(), rows[i].errors());
-        for c in 0..5 {
+        for c in 0..a.len() {
             rows[i].eoc[c] = (a[c] / b[c]).ln() / lr;
         }
     }
@@ -322,22 +326,11 @@ pub fn time_convergence(
         r.tau
     );
     for w in &rows {
-        let e = w.errors();
-        text.push_str(&format!(
-            "{},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:e},{:.3},{:.2}\n",
-            w.tau,
-            e[0],
-            w.eoc[0],
-            e[1],
-            w.eoc[1],
-            e[2],
-            w.eoc[2],
-            e[3],
-            w.eoc[3],
-            e[4],
-            w.eoc[4],
-            w.wall_seconds
-        ));
+        text.push_str(&w.tau.to_string());
+        for (e, o) in w.errors().iter().zip(&w.eoc) {
+            text.push_str(&format!(",{e:e},{o:.3}"));
+        }
+        text.push_str(&format!(",{:.2}\n", w.wall_seconds));
     }
     crate::io::atomic::write_atomic(&out.join("time_convergence.csv"), text.as_bytes())?;
     Ok(rows)

@@ -131,6 +131,19 @@ enum StudyKind {
         /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
         #[arg(long, default_value_t = 0)]
         redistribute: usize,
+        /// The sweeps leave the nodes on the discrete surface (no projection).
+        #[arg(long)]
+        redistribute_free: bool,
+        /// Re (default: the scene's).
+        #[arg(long)]
+        re: Option<f64>,
+        /// Be (default: the scene's).
+        #[arg(long)]
+        be: Option<f64>,
+        /// Reuse runs in the output directory that completed with the same configuration
+        /// (their final checkpoints), e.g. to re-evaluate a finished study.
+        #[arg(long)]
+        reuse: bool,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -263,6 +276,10 @@ struct RunArgs {
     /// surfaces) before step 0.
     #[arg(long)]
     redistribute: Option<usize>,
+    /// Leave the redistributed nodes on the discrete surface (no projection onto the exact
+    /// one), so the run starts in the scheme's own BGN equilibrium.
+    #[arg(long)]
+    redistribute_free: bool,
     /// Shape relaxation before step 0: N pseudo-steps of the scheme whose velocity is reset
     /// to u⁰ after each, so the discrete surface sheds the mesh-scale curvature noise of its
     /// interpolated nodes (the first-step kick of SPEC §9) before the clock starts.
@@ -331,6 +348,7 @@ impl RunArgs {
                 LiftArg::Smooth => fds_gpu::mesh::Lifting::Smooth,
             }),
             redistribute: self.redistribute,
+            redistribute_free: self.redistribute_free.then_some(true),
             relax: self.relax,
             adaptive: self.adaptive.then_some(true),
             solver: self.solver.clone(),
@@ -764,6 +782,10 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             taus,
             t_end,
             redistribute,
+            redistribute_free,
+            re,
+            be,
+            reuse,
             out,
         } => {
             let taus = parse_list(&taus)?;
@@ -772,18 +794,25 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             }
             let out = out.unwrap_or_else(|| fds_gpu::study::default_out("time"));
             fds_gpu::study::time_convergence(
-                &scenario,
-                &mesh,
-                order,
-                &taus,
-                t_end,
-                redistribute,
+                &fds_gpu::study::TimeStudy {
+                    scenario: &scenario,
+                    mesh: &mesh,
+                    order,
+                    taus: &taus,
+                    t_end,
+                    redistribute,
+                    redistribute_free,
+                    re,
+                    be,
+                    reuse,
+                },
                 &out,
                 interrupt,
             )?;
             print!(
-                "{}",
-                std::fs::read_to_string(out.join("time_convergence.csv"))?
+                "{}{}",
+                std::fs::read_to_string(out.join("time_convergence.csv"))?,
+                std::fs::read_to_string(out.join("time_successive.csv"))?
             );
         }
         StudyKind::Stability {

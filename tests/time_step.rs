@@ -147,12 +147,18 @@ fn volume_constraint_holds_volume() {
 fn first_order_in_tau_on_the_killing_scene() {
     let dir = tempfile::tempdir().expect("tempdir");
     let rows = fds_gpu::study::time_convergence(
-        "killing",
-        "sphere:1",
-        2,
-        &[0.04, 0.02, 0.01, 0.005, 0.0005],
-        0.5,
-        0,
+        &fds_gpu::study::TimeStudy {
+            scenario: "killing",
+            mesh: "sphere:1",
+            order: 2,
+            taus: &[0.04, 0.02, 0.01, 0.005, 0.0005],
+            t_end: 0.5,
+            redistribute: 0,
+            redistribute_free: false,
+            re: None,
+            be: None,
+            reuse: false,
+        },
         dir.path(),
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     )
@@ -160,8 +166,8 @@ fn first_order_in_tau_on_the_killing_scene() {
     assert_eq!(rows.len(), 4);
     for r in &rows[1..] {
         println!(
-            "τ = {}: err u {:.3e} (EOC {:.2}), E_H {:.3e} ({:.2}), E_kin {:.3e} ({:.2}), X EOC {:.2}",
-            r.tau, r.err_u, r.eoc[1], r.err_e_helfrich, r.eoc[2], r.err_e_kinetic, r.eoc[3], r.eoc[0]
+            "τ = {}: err u {:.3e} (EOC {:.2}), E_H {:.3e} ({:.2}), E_kin {:.3e} ({:.2}), X EOC {:.2}, dist {:.3e} ({:.2}); successive EOC {:.2?}",
+            r.tau, r.err_u, r.eoc[1], r.err_e_helfrich, r.eoc[2], r.err_e_kinetic, r.eoc[3], r.eoc[0], r.err_dist, r.eoc[5], r.eoc_diff
         );
         for c in 1..4 {
             assert!(r.eoc[c] >= 0.8, "τ = {}: EOC {:?} below 0.8", r.tau, r.eoc);
@@ -200,4 +206,34 @@ fn relaxation_removes_the_killing_first_step_kick() {
         e1[1],
         e1[0]
     );
+}
+
+/// `study time --reuse` re-evaluates finished runs instead of repeating them: a second pass
+/// over the same directory succeeds (a new run there would be refused, the directory holds
+/// one) with bit-identical errors, and a run of another configuration in the same
+/// directory is not adopted (it is refused, not overwritten).
+#[test]
+fn time_study_reuses_finished_runs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let study = |be: Option<f64>| fds_gpu::study::TimeStudy {
+        scenario: "killing",
+        mesh: "sphere:1",
+        order: 2,
+        taus: &[0.04, 0.02, 0.01],
+        t_end: 0.08,
+        redistribute: 0,
+        redistribute_free: false,
+        re: None,
+        be,
+        reuse: true,
+    };
+    let flag = || std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let first = fds_gpu::study::time_convergence(&study(None), dir.path(), flag()).expect("study");
+    let again = fds_gpu::study::time_convergence(&study(None), dir.path(), flag()).expect("reuse");
+    assert_eq!(first.len(), 2);
+    for (a, b) in first.iter().zip(&again) {
+        assert_eq!(a.errors(), b.errors());
+        assert_eq!(a.diff, b.diff);
+    }
+    assert!(fds_gpu::study::time_convergence(&study(Some(5.0)), dir.path(), flag()).is_err());
 }

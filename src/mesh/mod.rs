@@ -17,6 +17,7 @@ pub struct TriMesh {
 }
 
 pub mod builtin;
+pub mod distance;
 pub mod lagrange;
 pub mod surface;
 

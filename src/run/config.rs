@@ -51,6 +51,9 @@ pub struct RunOptions {
     pub lift: Option<Lifting>,
     /// BGN redistribution sweeps of the initial mesh before step 0 (0: none).
     pub redistribute: Option<usize>,
+    /// Keep the redistributed nodes where the sweeps put them (on the discrete surface, in
+    /// BGN equilibrium) instead of projecting them back onto the exact surface.
+    pub redistribute_free: Option<bool>,
     /// Shape-relaxation pseudo-steps before step 0 (0: none).
     pub relax: Option<usize>,
     /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
@@ -139,6 +142,9 @@ pub struct RunConfig {
     /// Initial BGN redistribution sweeps.
     #[serde(default)]
     pub redistribute: usize,
+    /// The sweeps do not project back onto the exact surface.
+    #[serde(default)]
+    pub redistribute_free: bool,
     /// Shape-relaxation pseudo-steps before step 0.
     #[serde(default)]
     pub relax: usize,
@@ -217,6 +223,7 @@ impl RunOptions {
             vtu,
             lift,
             redistribute,
+            redistribute_free,
             relax,
             adaptive,
             solver,
@@ -319,6 +326,7 @@ impl RunOptions {
             vtu: self.vtu.unwrap_or(true),
             lift: self.lift.unwrap_or(d.lift),
             redistribute: self.redistribute.unwrap_or(0),
+            redistribute_free: self.redistribute_free.unwrap_or(false),
             relax: self.relax.unwrap_or(0),
             adaptive: self.adaptive.unwrap_or(false),
             solver: {

@@ -321,6 +321,7 @@ impl Run {
             &mut surface,
             &ReferenceElement::new(config.order),
             config.redistribute,
+            !config.redistribute_free,
         )?;
         output::prepare_dir(&config.out)?;
         let params = StepParams {

@@ -90,10 +90,30 @@ pub fn bgn_mean_curvature(
     Ok(bgn_system(surface, re)?.0)
 }
 
+/// How the products (H ν, Z) of (K) and (Y·ν, h) of (N) are integrated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalForm {
+    /// As SPEC §5: consistent mass, the element normal ν at each quadrature point.
+    Consistent,
+    /// BGN's P1 structure carried to P_k, as an experiment: HRZ-lumped mass (the element
+    /// mass diagonal scaled to the element area; positive for k = 2, 3, unlike row sums)
+    /// and the nodal normal, so (K) asks at each node that Δ_h X be parallel to it.
+    LumpedNodal,
+}
+
 /// The (N)+(K) system with u = 0: returns H and the tangential redistribution Y.
 pub fn bgn_system(
     surface: &Surface,
     re: &ReferenceElement,
+) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
+    bgn_system_with(surface, re, NormalForm::Consistent)
+}
+
+/// As [`bgn_system`], with the normal products integrated as `form` says.
+pub fn bgn_system_with(
+    surface: &Surface,
+    re: &ReferenceElement,
+    form: NormalForm,
 ) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
     use crate::assembly::pattern::Pattern;
     let nl = re.n_nodes();
@@ -103,28 +123,47 @@ pub fn bgn_system(
     let pattern = Pattern::build(n, surface.n_cells(), nd * nd, |e, l| {
         (dof(e, l / nd), dof(e, l % nd))
     });
+    let normals = match form {
+        NormalForm::Consistent => Vec::new(),
+        NormalForm::LumpedNodal => crate::run::output::nodal_normals(surface, re),
+    };
     let mut ev = vec![0.0; surface.n_cells() * nd * nd];
     let mut rhs = vec![0.0; n];
     let mut nodes = Vec::new();
+    let mut diag = vec![0.0; nl];
     for e in 0..surface.n_cells() {
         surface.cell_nodes(e, &mut nodes);
         let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
         let a = &mut ev[e * nd * nd..(e + 1) * nd * nd];
+        diag.fill(0.0);
         for (q, g) in geo.points.iter().enumerate() {
             let phi = &re.evals[q].values;
             for ta in 0..nl {
+                diag[ta] += g.da * phi[ta] * phi[ta];
                 for tb in 0..nl {
                     let m = g.da * phi[ta] * phi[tb];
                     let s = g.da * crate::fe::geometry::dot(g.grads[ta], g.grads[tb]);
                     for i in 0..3 {
                         // (N) row H_a, column Y_i b; (K) row Y_i a, columns H b and Y_i b.
-                        a[(4 * ta) * nd + 4 * tb + 1 + i] += m * g.normal[i];
-                        a[(4 * ta + 1 + i) * nd + 4 * tb] += m * g.normal[i];
+                        if form == NormalForm::Consistent {
+                            a[(4 * ta) * nd + 4 * tb + 1 + i] += m * g.normal[i];
+                            a[(4 * ta + 1 + i) * nd + 4 * tb] += m * g.normal[i];
+                        }
                         a[(4 * ta + 1 + i) * nd + 4 * tb + 1 + i] += s;
                     }
                 }
                 for i in 0..3 {
                     rhs[dof(e, 4 * ta + 1 + i)] -= g.da * g.grads[ta][i];
+                }
+            }
+        }
+        if form == NormalForm::LumpedNodal {
+            let scale = geo.area() / diag.iter().sum::<f64>();
+            for (ta, &g) in surface.velocity.cell(e).iter().enumerate() {
+                let m = diag[ta] * scale;
+                for i in 0..3 {
+                    a[(4 * ta) * nd + 4 * ta + 1 + i] += m * normals[g][i];
+                    a[(4 * ta + 1 + i) * nd + 4 * ta] += m * normals[g][i];
                 }
             }
         }
@@ -145,21 +184,23 @@ pub fn bgn_system(
 }
 
 /// Moves the nodes `sweeps` times by the BGN redistribution Y of [`bgn_system`] (a
-/// tangential reparametrization), projecting back onto the exact surface when it is known,
-/// so a run can start from a mesh in BGN equilibrium instead of paying the first-step kick
-/// of SPEC §9.
+/// tangential reparametrization), projecting back onto the exact surface when it is known
+/// and `project` is set, so a run can start from a mesh in BGN equilibrium instead of
+/// paying the first-step kick of SPEC §9. Without projection the nodes stay on the
+/// discrete surface, where the sweeps converge (slowly) to the scheme's own equilibrium.
 pub fn redistribute(
     surface: &mut Surface,
     re: &ReferenceElement,
     sweeps: usize,
+    project: bool,
 ) -> Result<(), CurvatureError> {
     for _ in 0..sweeps {
         let (_, y) = bgn_system(surface, re)?;
         for (x, d) in surface.nodes.iter_mut().zip(&y) {
             let p = [x[0] + d[0], x[1] + d[1], x[2] + d[2]];
             *x = match surface.exact {
-                Some(ex) => ex.lift(p),
-                None => p,
+                Some(ex) if project => ex.lift(p),
+                _ => p,
             };
         }
     }

@@ -87,6 +87,40 @@ fn run_one(dir: &Path, opts: RunOptions, interrupt: Arc<AtomicBool>) -> Result<S
     run_state(dir, opts, interrupt).map(|(s, _)| s)
 }
 
+/// A completed run in `dir` with exactly the configuration `opts` resolves to (as
+/// [`run_with_state`] sets it), resumed from its final checkpoint without a step; `None`
+/// when there is none, it is of another configuration, or it did not finish.
+fn finished_run(
+    dir: &Path,
+    opts: &RunOptions,
+    interrupt: Arc<AtomicBool>,
+) -> Result<Option<(Summary, Run)>, RunError> {
+    let path = dir.join(crate::run::checkpoint::FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let mut opts = opts.clone();
+    opts.out = Some(dir.to_path_buf());
+    opts.quiet = Some(true);
+    opts.vtu = Some(false);
+    let mut cfg = opts.resolve()?;
+    let ck = crate::run::checkpoint::read(&path)?;
+    // Where and how often the run wrote its output does not change its result (a study
+    // directory may be moved, a plain `fds-gpu run` may be adopted).
+    let c = &ck.config;
+    cfg.out.clone_from(&c.out);
+    (cfg.output_every, cfg.checkpoint_every) = (c.output_every, c.checkpoint_every);
+    (cfg.quiet, cfg.vtu) = (c.quiet, c.vtu);
+    if ck.config != cfg || ck.state.step != cfg.steps {
+        return Ok(None);
+    }
+    let mut r = Run::resume(dir, None, interrupt)?;
+    let mut s = r.execute(&mut |_| {})?;
+    // The run's own time, not the few seconds of reopening it.
+    s.wall_seconds = ck.wall_seconds;
+    Ok((s.status == "completed").then_some((s, r)))
+}
+
 /// The built-in mesh of `scenario` at icosphere level `l`.
 fn level_mesh(scenario: &str, l: usize) -> String {
     match scenario {
@@ -218,54 +252,100 @@ pub fn write_convergence(out: &Path, rows: &[StudyRow]) -> Result<(), RunError> 
     Ok(())
 }
 
+/// The setting of a τ study: one scene on one mesh, the τ values (the last is the
+/// reference), the end time, initial BGN sweeps, and whether finished runs in the output
+/// directory are reused.
+#[derive(Clone, Debug)]
+pub struct TimeStudy<'a> {
+    /// Scene.
+    pub scenario: &'a str,
+    /// Mesh.
+    pub mesh: &'a str,
+    /// k.
+    pub order: usize,
+    /// τ values, finest last.
+    pub taus: &'a [f64],
+    /// End time T.
+    pub t_end: f64,
+    /// BGN redistribution sweeps of the initial mesh.
+    pub redistribute: usize,
+    /// The sweeps leave the nodes on the discrete surface (no projection).
+    pub redistribute_free: bool,
+    /// Re, Be other than the scene's.
+    pub re: Option<f64>,
+    /// See `re`.
+    pub be: Option<f64>,
+    /// Reuse a run whose directory holds a completed checkpoint of the same configuration.
+    pub reuse: bool,
+}
+
 /// Time-step study at a fixed mesh against the finest τ: RMS nodal errors of X(T) and u(T)
-/// (one mesh, so nodes correspond), the errors of E_H(T), E_kin(T), and the shape error
-/// (the normal part of X(T) − X_ref(T)), with EOCs and wall times; writes
-/// time_convergence.csv. The BGN equation (K) moves unredistributed nodes
-/// tangentially to its equilibrium in the first step whatever τ is (SPEC §9);
-/// `redistribute` > 0 starts from a BGN-redistributed mesh instead.
+/// (one mesh, so nodes correspond), the errors of E_H(T), E_kin(T), the shape error
+/// (the normal part of X(T) − X_ref(T)) and the distance of the nodes X(T) to the
+/// reference's surface S_ref(T), with EOCs and wall times; writes time_convergence.csv,
+/// and the differences between neighbouring τ (E_H, E_kin, surface distance) to
+/// time_successive.csv.
+/// The BGN equation (K) moves unredistributed nodes tangentially to its equilibrium in the
+/// first step whatever τ is (SPEC §9); `redistribute` > 0 starts from a BGN-redistributed
+/// mesh instead.
 pub fn time_convergence(
-    scenario: &str,
-    mesh: &str,
-    order: usize,
-    taus: &[f64],
-    t_end: f64,
-    redistribute: usize,
+    study: &TimeStudy,
     out: &Path,
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<TimeRow>, RunError> {
     struct Final {
         tau: f64,
+        re: f64,
+        be: f64,
         e_h: f64,
         e_kin: f64,
-        nodes: Vec<Vec3>,
+        surface: crate::mesh::Surface,
         u: Vec<Vec3>,
         wall: f64,
     }
+    let TimeStudy {
+        scenario,
+        mesh,
+        order,
+        taus,
+        t_end,
+        redistribute,
+        redistribute_free,
+        re: reynolds,
+        be,
+        reuse,
+    } = *study;
     let re = crate::fe::geometry::ReferenceElement::new(order);
     let mut finals = Vec::new();
     // Nodal normals of the reference's final surface (the last run), for the shape error.
     let mut ref_normals = Vec::new();
     for (i, &tau) in taus.iter().enumerate() {
         let steps = (t_end / tau).round().max(1.0) as usize;
-        let (s, run) = run_state(
-            &out.join(format!("tau{i}")),
-            RunOptions {
-                scenario: Some(scenario.into()),
-                mesh: Some(mesh.into()),
-                order: Some(order),
-                tau: Some(t_end / steps as f64),
-                steps: Some(steps),
-                redistribute: Some(redistribute),
-                ..Default::default()
-            },
-            interrupt.clone(),
-        )?;
+        let dir = out.join(format!("tau{i}"));
+        let opts = RunOptions {
+            scenario: Some(scenario.into()),
+            mesh: Some(mesh.into()),
+            order: Some(order),
+            tau: Some(t_end / steps as f64),
+            steps: Some(steps),
+            redistribute: Some(redistribute),
+            redistribute_free: Some(redistribute_free),
+            re: reynolds,
+            be,
+            ..Default::default()
+        };
+        let (s, run) = match reuse.then(|| finished_run(&dir, &opts, interrupt.clone())) {
+            Some(Ok(Some(done))) => done,
+            Some(Err(e)) => return Err(e),
+            _ => run_state(&dir, opts, interrupt.clone())?,
+        };
         finals.push(Final {
             tau: s.tau,
+            re: s.re,
+            be: s.be,
             e_h: s.e_helfrich_final,
             e_kin: s.e_kinetic_final,
-            nodes: run.surface.nodes.clone(),
+            surface: run.surface.clone(),
             u: run.state.u.clone(),
             wall: s.wall_seconds,
         });
@@ -279,6 +359,11 @@ pub fn time_convergence(
     // Same mesh, same connectivity: the nodal values of X and u at T are the states of one
     // differential-algebraic system, so their difference measures the time error alone.
     let root_mean = |sq: Vec<f64>| (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt();
+    // RMS over the nodes of a of their distance to the surface b.
+    let distance = |a: &crate::mesh::Surface, b: &crate::mesh::Surface| {
+        let sd = crate::mesh::distance::SurfaceDistance::new(b);
+        root_mean(a.nodes.iter().map(|&x| sd.distance(x).powi(2)).collect())
+    };
     let rms = |a: &[Vec3], b: &[Vec3]| {
         root_mean(
             a.iter()
@@ -294,35 +379,54 @@ pub fn time_convergence(
     let shape = |a: &[Vec3]| {
         root_mean(
             a.iter()
-                .zip(&r.nodes)
+                .zip(&r.surface.nodes)
                 .zip(&ref_normals)
                 .map(|((x, y), n)| (0..3).map(|c| (x[c] - y[c]) * n[c]).sum::<f64>().powi(2))
                 .collect(),
         )
     };
-    let mut rows: Vec<TimeRow> = finals[..finals.len() - 1]
-        .iter()
-        .map(|f| TimeRow {
-            tau: f.tau,
-            err_x: rms(&f.nodes, &r.nodes),
-            err_u: rms(&f.u, &r.u),
-            err_e_helfrich: (f.e_h - r.e_h).abs(),
-            err_e_kinetic: (f.e_kin - r.e_kin).abs(),
-            err_shape: shape(&f.nodes),
-            eoc: [f64::NAN; 5],
-            wall_seconds: f.wall,
+    let mut rows: Vec<TimeRow> = finals
+        .windows(2)
+        .map(|w| {
+            let f = &w[0];
+            TimeRow {
+                tau: f.tau,
+                err_x: rms(&f.surface.nodes, &r.surface.nodes),
+                err_u: rms(&f.u, &r.u),
+                err_e_helfrich: (f.e_h - r.e_h).abs(),
+                err_e_kinetic: (f.e_kin - r.e_kin).abs(),
+                err_shape: shape(&f.surface.nodes),
+                err_dist: distance(&f.surface, &r.surface),
+                eoc: [f64::NAN; 6],
+                next_tau: w[1].tau,
+                diff: [
+                    (f.e_h - w[1].e_h).abs(),
+                    (f.e_kin - w[1].e_kin).abs(),
+                    distance(&f.surface, &w[1].surface),
+                ],
+                eoc_diff: [f64::NAN; 3],
+                wall_seconds: f.wall,
+            }
         })
         .collect();
     for i in 1..rows.len() {
         let lr = (rows[i - 1].tau / rows[i].tau).ln();
+        // q(τ) = q₀ + Cτ gives differences proportional to τ_j − τ_{j+1}; the EOC of the
+        // differences is measured against that, so unequal τ ratios read 1 for first order.
+        let ld = ((rows[i - 1].tau - rows[i - 1].next_tau) / (rows[i].tau - rows[i].next_tau)).ln();
         let (a, b) = (rows[i - 1].errors(), rows[i].errors());
         for c in 0..a.len() {
             rows[i].eoc[c] = (a[c] / b[c]).ln() / lr;
         }
+        for c in 0..3 {
+            rows[i].eoc_diff[c] = (rows[i - 1].diff[c] / rows[i].diff[c]).ln() / ld;
+        }
     }
     let mut text = format!(
-        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref\n\
-         tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,wall_s\n",
+        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute} (free: {redistribute_free}), Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
+         tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,err_dist,eoc_dist,wall_s\n",
+        r.re,
+        r.be,
         r.tau
     );
     for w in &rows {
@@ -333,6 +437,18 @@ pub fn time_convergence(
         text.push_str(&format!(",{:.2}\n", w.wall_seconds));
     }
     crate::io::atomic::write_atomic(&out.join("time_convergence.csv"), text.as_bytes())?;
+    let mut text = format!(
+        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}: differences between neighbouring tau (no reference); dist: RMS of the distance of X_tau(T) to S_next(T)\n\
+         tau,next_tau,diff_e_helfrich,eoc,diff_e_kinetic,eoc,diff_dist,eoc\n"
+    );
+    for w in &rows {
+        text.push_str(&format!("{},{}", w.tau, w.next_tau));
+        for (d, o) in w.diff.iter().zip(&w.eoc_diff) {
+            text.push_str(&format!(",{d:e},{o:.3}"));
+        }
+        text.push('\n');
+    }
+    crate::io::atomic::write_atomic(&out.join("time_successive.csv"), text.as_bytes())?;
     Ok(rows)
 }
 
@@ -353,21 +469,32 @@ pub struct TimeRow {
     /// RMS over the nodes of (X(T) − X_ref(T))·ν_ref: the shape error without the
     /// tangential node positions.
     pub err_shape: f64,
-    /// EOCs of the five errors, in the order of `errors` (NaN in the first row).
-    pub eoc: [f64; 5],
+    /// RMS over the nodes of the distance of X(T) to the reference's discrete surface: the
+    /// shape error free of the node positions on either surface.
+    pub err_dist: f64,
+    /// EOCs of the six errors, in the order of `errors` (NaN in the first row).
+    pub eoc: [f64; 6],
+    /// τ of the next finer run.
+    pub next_tau: f64,
+    /// Differences to the next finer run, no reference needed: |ΔE_H(T)|, |ΔE_kin(T)|, and
+    /// the RMS distance of this run's nodes X(T) to the next run's surface.
+    pub diff: [f64; 3],
+    /// EOCs of `diff` against τ − τ_next (NaN in the first row).
+    pub eoc_diff: [f64; 3],
     /// Wall seconds of the run.
     pub wall_seconds: f64,
 }
 
 impl TimeRow {
-    /// The errors in the order of `eoc`: X, u, E_H, E_kin, shape.
-    pub fn errors(&self) -> [f64; 5] {
+    /// The errors in the order of `eoc`: X, u, E_H, E_kin, shape, distance.
+    pub fn errors(&self) -> [f64; 6] {
         [
             self.err_x,
             self.err_u,
             self.err_e_helfrich,
             self.err_e_kinetic,
             self.err_shape,
+            self.err_dist,
         ]
     }
 }

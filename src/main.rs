@@ -277,7 +277,7 @@ struct RunArgs {
     #[arg(long)]
     redistribute: Option<usize>,
     /// Leave the redistributed nodes on the discrete surface (no projection onto the exact
-    /// one), so the run starts in the scheme's own BGN equilibrium.
+    /// one), so the run starts nearer the scheme's own BGN equilibrium.
     #[arg(long)]
     redistribute_free: bool,
     /// Shape relaxation before step 0: N pseudo-steps of the scheme whose velocity is reset

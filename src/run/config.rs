@@ -52,7 +52,7 @@ pub struct RunOptions {
     /// BGN redistribution sweeps of the initial mesh before step 0 (0: none).
     pub redistribute: Option<usize>,
     /// Keep the redistributed nodes where the sweeps put them (on the discrete surface, in
-    /// BGN equilibrium) instead of projecting them back onto the exact surface.
+    /// nearer BGN equilibrium) instead of projecting them back onto the exact surface.
     pub redistribute_free: Option<bool>,
     /// Shape-relaxation pseudo-steps before step 0 (0: none).
     pub relax: Option<usize>,

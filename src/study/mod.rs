@@ -405,6 +405,7 @@ pub fn time_convergence(
                     distance(&f.surface, &w[1].surface),
                 ],
                 eoc_diff: [f64::NAN; 3],
+                q_s: f.surface.edge_stats().1,
                 wall_seconds: f.wall,
             }
         })
@@ -439,14 +440,14 @@ pub fn time_convergence(
     crate::io::atomic::write_atomic(&out.join("time_convergence.csv"), text.as_bytes())?;
     let mut text = format!(
         "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}: differences between neighbouring tau (no reference); dist: RMS of the distance of X_tau(T) to S_next(T)\n\
-         tau,next_tau,diff_e_helfrich,eoc,diff_e_kinetic,eoc,diff_dist,eoc\n"
+         tau,next_tau,diff_e_helfrich,eoc,diff_e_kinetic,eoc,diff_dist,eoc,q_s\n"
     );
     for w in &rows {
         text.push_str(&format!("{},{}", w.tau, w.next_tau));
         for (d, o) in w.diff.iter().zip(&w.eoc_diff) {
             text.push_str(&format!(",{d:e},{o:.3}"));
         }
-        text.push('\n');
+        text.push_str(&format!(",{:.4}\n", w.q_s));
     }
     crate::io::atomic::write_atomic(&out.join("time_successive.csv"), text.as_bytes())?;
     Ok(rows)
@@ -481,6 +482,9 @@ pub struct TimeRow {
     pub diff: [f64; 3],
     /// EOCs of `diff` against τ − τ_next (NaN in the first row).
     pub eoc_diff: [f64; 3],
+    /// Mesh quality q_S of this run's surface at T: where it depends on τ, the tangential
+    /// node motion is a function of the step count.
+    pub q_s: f64,
     /// Wall seconds of the run.
     pub wall_seconds: f64,
 }

@@ -49,16 +49,21 @@ pub struct StudyRow {
 /// status, and the run (its final surface and state).
 fn run_with_state(
     dir: &Path,
-    mut opts: RunOptions,
+    opts: RunOptions,
     interrupt: Arc<AtomicBool>,
 ) -> Result<(Summary, Run), RunError> {
-    opts.out = Some(dir.to_path_buf());
-    opts.quiet = Some(true);
-    opts.vtu = Some(false);
-    let cfg = opts.resolve()?;
+    let cfg = quiet_in(dir, opts).resolve()?;
     let mut r = Run::new(cfg, interrupt)?;
     let s = r.execute(&mut |_| {})?;
     Ok((s, r))
+}
+
+/// `opts` as a study runs them: in `dir`, quiet, without VTU frames.
+fn quiet_in(dir: &Path, mut opts: RunOptions) -> RunOptions {
+    opts.out = Some(dir.to_path_buf());
+    opts.quiet = Some(true);
+    opts.vtu = Some(false);
+    opts
 }
 
 /// As [`run_with_state`], the summary only.
@@ -99,11 +104,7 @@ fn finished_run(
     if !path.exists() {
         return Ok(None);
     }
-    let mut opts = opts.clone();
-    opts.out = Some(dir.to_path_buf());
-    opts.quiet = Some(true);
-    opts.vtu = Some(false);
-    let mut cfg = opts.resolve()?;
+    let mut cfg = quiet_in(dir, opts.clone()).resolve()?;
     let ck = crate::run::checkpoint::read(&path)?;
     // Where and how often the run wrote its output does not change its result (a study
     // directory may be moved, a plain `fds-gpu run` may be adopted).
@@ -311,11 +312,11 @@ pub fn time_convergence(
         t_end,
         redistribute,
         redistribute_free,
-        re: reynolds,
+        re,
         be,
         reuse,
     } = *study;
-    let re = crate::fe::geometry::ReferenceElement::new(order);
+    let element = crate::fe::geometry::ReferenceElement::new(order);
     let mut finals = Vec::new();
     // Nodal normals of the reference's final surface (the last run), for the shape error.
     let mut ref_normals = Vec::new();
@@ -330,7 +331,7 @@ pub fn time_convergence(
             steps: Some(steps),
             redistribute: Some(redistribute),
             redistribute_free: Some(redistribute_free),
-            re: reynolds,
+            re,
             be,
             ..Default::default()
         };
@@ -350,7 +351,7 @@ pub fn time_convergence(
             wall: s.wall_seconds,
         });
         if i + 1 == taus.len() {
-            ref_normals = crate::run::output::nodal_normals(&run.surface, &re);
+            ref_normals = crate::run::output::nodal_normals(&run.surface, &element);
         }
     }
     let Some(r) = finals.last() else {

@@ -134,6 +134,10 @@ enum StudyKind {
         /// The sweeps leave the nodes on the discrete surface (no projection).
         #[arg(long)]
         redistribute_free: bool,
+        /// Shape-relaxation pseudo-steps before t = 0 (as `run --relax`; they use each
+        /// run's τ).
+        #[arg(long, default_value_t = 0)]
+        relax: usize,
         /// Re (default: the scene's).
         #[arg(long)]
         re: Option<f64>,
@@ -783,6 +787,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             t_end,
             redistribute,
             redistribute_free,
+            relax,
             re,
             be,
             reuse,
@@ -802,6 +807,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                     t_end,
                     redistribute,
                     redistribute_free,
+                    relax,
                     re,
                     be,
                     reuse,

@@ -272,6 +272,8 @@ pub struct TimeStudy<'a> {
     pub redistribute: usize,
     /// The sweeps leave the nodes on the discrete surface (no projection).
     pub redistribute_free: bool,
+    /// Shape-relaxation pseudo-steps before t = 0 (`--relax`).
+    pub relax: usize,
     /// Re, Be other than the scene's.
     pub re: Option<f64>,
     /// See `re`.
@@ -312,6 +314,7 @@ pub fn time_convergence(
         t_end,
         redistribute,
         redistribute_free,
+        relax,
         re,
         be,
         reuse,
@@ -331,6 +334,7 @@ pub fn time_convergence(
             steps: Some(steps),
             redistribute: Some(redistribute),
             redistribute_free: Some(redistribute_free),
+            relax: Some(relax),
             re,
             be,
             ..Default::default()
@@ -425,7 +429,7 @@ pub fn time_convergence(
         }
     }
     let mut text = format!(
-        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute} (free: {redistribute_free}), Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
+        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute} (free: {redistribute_free}), relax {relax}, Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
          tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,err_dist,eoc_dist,wall_s\n",
         r.re,
         r.be,

@@ -112,46 +112,7 @@ enum StudyKind {
         out: Option<PathBuf>,
     },
     /// Time-step convergence at a fixed mesh against the finest τ.
-    Time {
-        /// Scene.
-        #[arg(long)]
-        scenario: String,
-        /// Mesh.
-        #[arg(long)]
-        mesh: String,
-        /// Order k.
-        #[arg(long, default_value_t = 2)]
-        order: usize,
-        /// Comma-separated τ values, finest last (the reference).
-        #[arg(long, default_value = "0.02,0.01,0.005,0.0025,0.000625")]
-        taus: String,
-        /// End time.
-        #[arg(long, default_value_t = 0.2)]
-        t_end: f64,
-        /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
-        #[arg(long, default_value_t = 0)]
-        redistribute: usize,
-        /// The sweeps leave the nodes on the discrete surface (no projection).
-        #[arg(long)]
-        redistribute_free: bool,
-        /// Shape-relaxation pseudo-steps before t = 0 (as `run --relax`; they use each
-        /// run's τ).
-        #[arg(long, default_value_t = 0)]
-        relax: usize,
-        /// Re (default: the scene's).
-        #[arg(long)]
-        re: Option<f64>,
-        /// Be (default: the scene's).
-        #[arg(long)]
-        be: Option<f64>,
-        /// Reuse runs in the output directory that completed with the same configuration
-        /// (their final checkpoints), e.g. to re-evaluate a finished study.
-        #[arg(long)]
-        reuse: bool,
-        /// Output directory.
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Time(TimeArgs),
     /// Largest stable τ per (Be, Re) over a τ/h³ grid: stability.csv + heat map.
     Stability {
         /// Scene.
@@ -200,6 +161,68 @@ enum StudyKind {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+/// `study time` arguments.
+#[derive(Args)]
+struct TimeArgs {
+    /// Scene.
+    #[arg(long)]
+    scenario: String,
+    /// Mesh.
+    #[arg(long)]
+    mesh: String,
+    /// Order k.
+    #[arg(long, default_value_t = 2)]
+    order: usize,
+    /// Comma-separated τ values, finest last (the reference).
+    #[arg(long, default_value = "0.02,0.01,0.005,0.0025,0.000625")]
+    taus: String,
+    /// End time.
+    #[arg(long, default_value_t = 0.2)]
+    t_end: f64,
+    /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
+    #[arg(long, default_value_t = 0)]
+    redistribute: usize,
+    /// The sweeps leave the nodes on the discrete surface (no projection).
+    #[arg(long)]
+    redistribute_free: bool,
+    /// Shape-relaxation pseudo-steps before t = 0 (as `run --relax`; they use each
+    /// run's τ).
+    #[arg(long, default_value_t = 0)]
+    relax: usize,
+    /// Re (default: the scene's).
+    #[arg(long)]
+    re: Option<f64>,
+    /// Be (default: the scene's).
+    #[arg(long)]
+    be: Option<f64>,
+    /// Reuse runs in the output directory that completed with the same configuration
+    /// (their final checkpoints), e.g. to re-evaluate a finished study.
+    #[arg(long)]
+    reuse: bool,
+    /// Output directory.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl TimeArgs {
+    /// The library's study setting, with the parsed τ list.
+    fn study<'a>(&'a self, taus: &'a [f64]) -> fds_gpu::study::TimeStudy<'a> {
+        fds_gpu::study::TimeStudy {
+            scenario: &self.scenario,
+            mesh: &self.mesh,
+            order: self.order,
+            taus,
+            t_end: self.t_end,
+            redistribute: self.redistribute,
+            redistribute_free: self.redistribute_free,
+            relax: self.relax,
+            re: self.re,
+            be: self.be,
+            reuse: self.reuse,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -779,42 +802,16 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             print!("{}", std::fs::read_to_string(out.join("convergence.csv"))?);
             println!("({} levels; files in {})", rows.len(), out.display());
         }
-        StudyKind::Time {
-            scenario,
-            mesh,
-            order,
-            taus,
-            t_end,
-            redistribute,
-            redistribute_free,
-            relax,
-            re,
-            be,
-            reuse,
-            out,
-        } => {
-            let taus = parse_list(&taus)?;
+        StudyKind::Time(args) => {
+            let taus = parse_list(&args.taus)?;
             if taus.len() < 3 {
                 bail!("--taus: need at least three values (the last is the reference)");
             }
-            let out = out.unwrap_or_else(|| fds_gpu::study::default_out("time"));
-            fds_gpu::study::time_convergence(
-                &fds_gpu::study::TimeStudy {
-                    scenario: &scenario,
-                    mesh: &mesh,
-                    order,
-                    taus: &taus,
-                    t_end,
-                    redistribute,
-                    redistribute_free,
-                    relax,
-                    re,
-                    be,
-                    reuse,
-                },
-                &out,
-                interrupt,
-            )?;
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| fds_gpu::study::default_out("time"));
+            fds_gpu::study::time_convergence(&args.study(&taus), &out, interrupt)?;
             print!(
                 "{}{}",
                 std::fs::read_to_string(out.join("time_convergence.csv"))?,

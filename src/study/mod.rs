@@ -306,20 +306,8 @@ pub fn time_convergence(
         u: Vec<Vec3>,
         wall: f64,
     }
-    let TimeStudy {
-        scenario,
-        mesh,
-        order,
-        taus,
-        t_end,
-        redistribute,
-        redistribute_free,
-        relax,
-        re,
-        be,
-        reuse,
-    } = *study;
-    let element = crate::fe::geometry::ReferenceElement::new(order);
+    let (t_end, taus) = (study.t_end, study.taus);
+    let element = crate::fe::geometry::ReferenceElement::new(study.order);
     let mut finals = Vec::new();
     // Nodal normals of the reference's final surface (the last run), for the shape error.
     let mut ref_normals = Vec::new();
@@ -327,36 +315,39 @@ pub fn time_convergence(
         let steps = (t_end / tau).round().max(1.0) as usize;
         let dir = out.join(format!("tau{i}"));
         let opts = RunOptions {
-            scenario: Some(scenario.into()),
-            mesh: Some(mesh.into()),
-            order: Some(order),
+            scenario: Some(study.scenario.into()),
+            mesh: Some(study.mesh.into()),
+            order: Some(study.order),
             tau: Some(t_end / steps as f64),
             steps: Some(steps),
-            redistribute: Some(redistribute),
-            redistribute_free: Some(redistribute_free),
-            relax: Some(relax),
-            re,
-            be,
+            redistribute: Some(study.redistribute),
+            redistribute_free: Some(study.redistribute_free),
+            relax: Some(study.relax),
+            re: study.re,
+            be: study.be,
             ..Default::default()
         };
-        let (s, run) = match reuse.then(|| finished_run(&dir, &opts, interrupt.clone())) {
+        let (s, run) = match study
+            .reuse
+            .then(|| finished_run(&dir, &opts, interrupt.clone()))
+        {
             Some(Ok(Some(done))) => done,
             Some(Err(e)) => return Err(e),
             _ => run_state(&dir, opts, interrupt.clone())?,
         };
+        if i + 1 == taus.len() {
+            ref_normals = crate::run::output::nodal_normals(&run.surface, &element);
+        }
         finals.push(Final {
             tau: s.tau,
             re: s.re,
             be: s.be,
             e_h: s.e_helfrich_final,
             e_kin: s.e_kinetic_final,
-            surface: run.surface.clone(),
-            u: run.state.u.clone(),
+            surface: run.surface,
+            u: run.state.u,
             wall: s.wall_seconds,
         });
-        if i + 1 == taus.len() {
-            ref_normals = crate::run::output::nodal_normals(&run.surface, &element);
-        }
     }
     let Some(r) = finals.last() else {
         return Ok(Vec::new());
@@ -364,10 +355,20 @@ pub fn time_convergence(
     // Same mesh, same connectivity: the nodal values of X and u at T are the states of one
     // differential-algebraic system, so their difference measures the time error alone.
     let root_mean = |sq: Vec<f64>| (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt();
-    // RMS over the nodes of a of their distance to the surface b.
-    let distance = |a: &crate::mesh::Surface, b: &crate::mesh::Surface| {
-        let sd = crate::mesh::distance::SurfaceDistance::new(b);
-        root_mean(a.nodes.iter().map(|&x| sd.distance(x).powi(2)).collect())
+    // Every final surface prepared once for closest-point queries (the reference's serves
+    // every row, each other one its coarser neighbour).
+    let locators: Vec<_> = finals
+        .iter()
+        .map(|f| crate::mesh::distance::SurfaceDistance::new(&f.surface))
+        .collect();
+    // RMS over the nodes of a of their distance to the surface of finals[b].
+    let distance = |a: &crate::mesh::Surface, b: usize| {
+        root_mean(
+            a.nodes
+                .iter()
+                .map(|&x| locators[b].distance(x).powi(2))
+                .collect(),
+        )
     };
     let rms = |a: &[Vec3], b: &[Vec3]| {
         root_mean(
@@ -390,9 +391,11 @@ pub fn time_convergence(
                 .collect(),
         )
     };
+    let last = finals.len() - 1;
     let mut rows: Vec<TimeRow> = finals
         .windows(2)
-        .map(|w| {
+        .enumerate()
+        .map(|(j, w)| {
             let f = &w[0];
             TimeRow {
                 tau: f.tau,
@@ -401,13 +404,13 @@ pub fn time_convergence(
                 err_e_helfrich: (f.e_h - r.e_h).abs(),
                 err_e_kinetic: (f.e_kin - r.e_kin).abs(),
                 err_shape: shape(&f.surface.nodes),
-                err_dist: distance(&f.surface, &r.surface),
+                err_dist: distance(&f.surface, last),
                 eoc: [f64::NAN; 6],
                 next_tau: w[1].tau,
                 diff: [
                     (f.e_h - w[1].e_h).abs(),
                     (f.e_kin - w[1].e_kin).abs(),
-                    distance(&f.surface, &w[1].surface),
+                    distance(&f.surface, j + 1),
                 ],
                 eoc_diff: [f64::NAN; 3],
                 q_s: f.surface.edge_stats().1,
@@ -428,9 +431,17 @@ pub fn time_convergence(
             rows[i].eoc_diff[c] = (rows[i - 1].diff[c] / rows[i].diff[c]).ln() / ld;
         }
     }
+    // The study's setting heads both tables.
+    let setting = format!(
+        "{}, mesh {}, k = {}, T = {t_end}",
+        study.scenario, study.mesh, study.order
+    );
     let mut text = format!(
-        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}, redistribute {redistribute} (free: {redistribute_free}), relax {relax}, Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
+        "# {setting}, redistribute {} (free: {}), relax {}, Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
          tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,err_dist,eoc_dist,wall_s\n",
+        study.redistribute,
+        study.redistribute_free,
+        study.relax,
         r.re,
         r.be,
         r.tau
@@ -444,7 +455,7 @@ pub fn time_convergence(
     }
     crate::io::atomic::write_atomic(&out.join("time_convergence.csv"), text.as_bytes())?;
     let mut text = format!(
-        "# {scenario}, mesh {mesh}, k = {order}, T = {t_end}: differences between neighbouring tau (no reference); dist: RMS of the distance of X_tau(T) to S_next(T)\n\
+        "# {setting}: differences between neighbouring tau (no reference); dist: RMS of the distance of X_tau(T) to S_next(T)\n\
          tau,next_tau,diff_e_helfrich,eoc,diff_e_kinetic,eoc,diff_dist,eoc,q_s\n"
     );
     for w in &rows {

@@ -102,6 +102,7 @@ fn main() {
         re: 1.0,
         be: 2.0,
         convection: true,
+        mesh_drag: 0.0,
     };
     let samples: Samples = RefCell::new(BTreeMap::new());
     let t_start = Instant::now();

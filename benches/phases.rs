@@ -50,7 +50,7 @@ fn main() {
                 let mut st = State {
                     u: vec![[0.0; 3]; n],
                     y: vec![[0.0; 3]; n],
-                    h: bgn_mean_curvature(&s, &re).expect("curvature"),
+                    h: bgn_mean_curvature(&s, &re, 0.0).expect("curvature"),
                     p: vec![0.0; s.pressure.n_nodes],
                     ..Default::default()
                 };
@@ -59,6 +59,7 @@ fn main() {
                     re: 1.0,
                     be: 2.0,
                     volume_constraint: true,
+                    mesh_diffusivity: None,
                 };
                 let mut stepper = Stepper::new(&s, params).expect("stepper");
                 if backend == "gpu" {

@@ -64,6 +64,7 @@ fn params() -> StepParams {
         re: 1.0,
         be: 2.0,
         volume_constraint: true,
+        mesh_diffusivity: None,
     }
 }
 

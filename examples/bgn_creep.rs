@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let area0 = fds_gpu::scheme::step::surface_area(&s, &re);
     println!("sweep,max_abs_y,area_change,q_s");
     for it in 0..sweeps {
-        let (_, y) = bgn_system_with(&s, &re, form)?;
+        let (_, y) = bgn_system_with(&s, &re, form, 0.0)?;
         let m = y
             .iter()
             .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())

@@ -38,6 +38,7 @@ fn main() -> anyhow::Result<()> {
         re: 1.0,
         be: 2.0,
         volume_constraint: vc,
+        mesh_diffusivity: None,
     };
     let t = std::time::Instant::now();
     let mut stp = Stepper::new(&s, params)?;

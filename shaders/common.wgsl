@@ -29,6 +29,8 @@ struct StepParams {
     visc: REAL,
     // τ/Be
     bend: REAL,
+    // 1/D of the rate form of BGN (0: the paper's (K))
+    mesh_drag: REAL,
     // nonzero: assemble the convection term (G(u) v^n, φ)
     convection: u32,
 }

@@ -42,6 +42,7 @@ fn node_pair(el: u32, a: u32, b: u32) {
     let tau = params.tau;
     let visc = params.visc;
     let bend = params.bend;
+    let drag = params.mesh_drag / tau;
     for (var q = 0u; q < NQ; q++) {
         let rec = (el * NQ + q) * GEO_STRIDE;
         let da = geometry[rec + GEO_DA];
@@ -72,9 +73,9 @@ fn node_pair(el: u32, a: u32, b: u32) {
         // (N): (Y·ν, h) − τ(u·ν, h).
         hu -= tau * m * nu;
         hy += mnu;
-        // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i).
+        // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (1/(Dτ)) (Y_i, Z_i), rate form].
         yh += mnu;
-        yy += s;
+        yy += s + drag * m;
     }
     let out = el * LOCAL_ENTRIES + (a * NL + b) * PAIR_ENTRIES;
     element_matrix[out + 0u] = uu0.x;
@@ -140,7 +141,8 @@ fn node_loads(el: u32, a: u32) {
             r[i] += pa * uq[i];
             rl[i] -= tau * pa * nu[i];
             // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i) = −(∇_S φ_a)_i on the discrete surface.
-            r[4u + i] -= ga[i] * da;
+            // Rate form of BGN: + (1/D) (u^n_i, Z_i).
+            r[4u + i] += params.mesh_drag * pa * uq[i] - ga[i] * da;
         }
     }
     let out = el * LOCAL_DOFS + FIELDS * a;

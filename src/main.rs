@@ -107,6 +107,9 @@ enum StudyKind {
         /// Shape-relaxation pseudo-steps before t = 0 (removes the first-step kick).
         #[arg(long, default_value_t = 0)]
         relax: usize,
+        /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
+        #[arg(long, value_name = "D")]
+        mesh_diffusivity: Option<f64>,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -191,6 +194,9 @@ struct TimeArgs {
     /// run's τ).
     #[arg(long, default_value_t = 0)]
     relax: usize,
+    /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
+    #[arg(long, value_name = "D")]
+    mesh_diffusivity: Option<f64>,
     /// Re (default: the scene's).
     #[arg(long)]
     re: Option<f64>,
@@ -218,6 +224,7 @@ impl TimeArgs {
             redistribute: self.redistribute,
             redistribute_free: self.redistribute_free,
             relax: self.relax,
+            mesh_diffusivity: self.mesh_diffusivity,
             re: self.re,
             be: self.be,
             reuse: self.reuse,
@@ -312,6 +319,12 @@ struct RunArgs {
     /// interpolated nodes (the first-step kick of SPEC §9) before the clock starts.
     #[arg(long)]
     relax: Option<usize>,
+    /// Rate form of the BGN redistribution: the nodes follow the flow and relax towards
+    /// BGN equilibrium with mesh diffusivity D (length²/time), so the tangential mesh
+    /// motion per step is O(τ). Unset: the paper's (K), which sends the nodes towards
+    /// equilibrium by a τ-independent amount every step.
+    #[arg(long, value_name = "D")]
+    mesh_diffusivity: Option<f64>,
     /// Adaptive time stepping: a step that trips the stability guard is rejected and
     /// retried with τ/2; τ grows again (×1.5, up to --tau) after 10 accepted steps.
     #[arg(long)]
@@ -377,6 +390,7 @@ impl RunArgs {
             redistribute: self.redistribute,
             redistribute_free: self.redistribute_free.then_some(true),
             relax: self.relax,
+            mesh_diffusivity: self.mesh_diffusivity,
             adaptive: self.adaptive.then_some(true),
             solver: self.solver.clone(),
             backend: self.backend.clone(),
@@ -779,6 +793,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             t_end,
             redistribute,
             relax,
+            mesh_diffusivity,
             out,
         } => {
             let lv = parse_levels(&levels)?;
@@ -794,8 +809,12 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                 scaling,
                 tau_c,
                 t_end,
-                redistribute,
-                relax,
+                fds_gpu::run::RunOptions {
+                    redistribute: Some(redistribute),
+                    relax: Some(relax),
+                    mesh_diffusivity,
+                    ..Default::default()
+                },
                 &out,
                 interrupt,
             )?;

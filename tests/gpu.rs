@@ -237,6 +237,8 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
         re: 1.0,
         be: 2.0,
         convection: true,
+        // The rate-form BGN terms are on, so the comparison covers them too.
+        mesh_drag: 0.1,
     };
     let (u, v) = fields(surface, params.tau);
     let mut cpu = CpuTwinAssembler::new(&re, &surface.velocity.cells);
@@ -321,6 +323,7 @@ fn gpu_reports_degenerate_elements() {
         re: 1.0,
         be: 2.0,
         convection: false,
+        mesh_drag: 0.0,
     };
     let precision = precisions(&ctx)[0];
     let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();
@@ -362,6 +365,7 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
         re: 1.0,
         be: 2.0,
         volume_constraint: true,
+        mesh_diffusivity: None,
     };
     let (u, _) = fields(&s, params.tau);
     let n = s.velocity.n_nodes;
@@ -384,6 +388,7 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
         re: params.re,
         be: params.be,
         convection: true,
+        mesh_drag: 0.0,
     };
     for precision in precisions(&ctx) {
         let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();

@@ -329,6 +329,7 @@ fn step_system() -> (Stepper, Surface) {
         re: 1.0,
         be: 2.0,
         volume_constraint: true,
+        mesh_diffusivity: None,
     };
     let mut stepper = Stepper::new(&s, params).expect("stepper");
     stepper.assemble(&s, &st).expect("assembly");
@@ -399,6 +400,7 @@ fn steps_with_reuse_follow_steps_with_fresh_factorizations() {
         re: 1.0,
         be: 2.0,
         volume_constraint: true,
+        mesh_diffusivity: None,
     };
     let (mut s0, mut st0) = make();
     let (mut s1, mut st1) = make();

@@ -54,6 +54,35 @@ fn sphere_at_rest_stays_at_rest() {
     );
 }
 
+/// BGN's (K) sends the nodes towards its tangential equilibrium by a τ-independent amount
+/// every step, so the mesh motion per unit time grows like 1/τ; the rate form
+/// (`--mesh-diffusivity D`) moves them by O(τ) (Y_t ≈ Dτ × the BGN residual while Dτ
+/// times the stiffest mesh mode is ≪ 1). One step from rest on the perturbed sphere with
+/// the bending force off (Be = 1e12): u¹ = 0, so Y·ν = 0 and max|Y| is the tangential
+/// motion alone. τ = 1e-4 against 1e-5 as an order, log₁₀ of the ratio: 0 for (K), 1 for
+/// the rate form (asserted as the first-order criterion, ≥ 0.8, and ≤ 1 + 0.05).
+#[test]
+fn rate_form_of_bgn_moves_the_nodes_by_order_tau() {
+    let tmp = tempfile::tempdir().unwrap();
+    let order = |d: Option<f64>| {
+        let disp = |tau: f64| {
+            let mut o = opts("perturbed-sphere", "perturbed-sphere:2", tau, 1, true);
+            o.mesh_diffusivity = d;
+            o.be = Some(1e12);
+            let dir = tmp.path().join(format!("{}-{tau}", d.unwrap_or(0.0)));
+            run(&dir, o).max_displacement
+        };
+        (disp(1e-4) / disp(1e-5)).log10()
+    };
+    let (paper, rate) = (order(None), order(Some(1.0)));
+    println!("order in τ of max|Y¹| (τ = 1e-4, 1e-5): (K) {paper:.4}, rate form {rate:.4}");
+    assert!(
+        paper.abs() < 0.2,
+        "(K): the tangential motion should not scale with τ"
+    );
+    assert!((0.8..1.05).contains(&rate), "rate form: order {rate}");
+}
+
 /// With the constraint on, the λ guard holds λ = 0 on the sphere (Φ_δ ≈ 0, SPEC §9), and
 /// the run equals the unconstrained one.
 #[test]
@@ -92,21 +121,24 @@ fn lambda_guard_on_sphere() {
 fn energy_law_perturbed_sphere() {
     let tmp = tempfile::tempdir().unwrap();
     let tau = 0.01;
-    let s = run(
-        tmp.path(),
-        opts("perturbed-sphere", "perturbed-sphere:2", tau, 30, true),
-    );
-    assert_eq!(s.status, "completed");
-    let e = Csv::read(&tmp.path().join("diagnostics.csv")).col("e_total");
-    let bound = tau * tau * e[0];
-    for w in e.windows(2) {
-        assert!(
-            w[1] - w[0] <= bound,
-            "E_total grew by {} > {bound}",
-            w[1] - w[0]
-        );
+    // The paper's (K) and the rate form of BGN (`--mesh-diffusivity`).
+    for d in [None, Some(10.0)] {
+        let dir = tmp.path().join(format!("{}", d.unwrap_or(0.0)));
+        let mut o = opts("perturbed-sphere", "perturbed-sphere:2", tau, 30, true);
+        o.mesh_diffusivity = d;
+        let s = run(&dir, o);
+        assert_eq!(s.status, "completed");
+        let e = Csv::read(&dir.join("diagnostics.csv")).col("e_total");
+        let bound = tau * tau * e[0];
+        for w in e.windows(2) {
+            assert!(
+                w[1] - w[0] <= bound,
+                "D = {d:?}: E_total grew by {} > {bound}",
+                w[1] - w[0]
+            );
+        }
+        assert!(e[e.len() - 1] < 0.95 * e[0], "bending must relax the shape");
     }
-    assert!(e[e.len() - 1] < 0.95 * e[0], "bending must relax the shape");
 }
 
 /// Volume constraint: |Φ(λ)| at round-off every step, and ΔV after 100 steps at least
@@ -156,6 +188,7 @@ fn first_order_in_tau_on_the_killing_scene() {
             redistribute: 0,
             redistribute_free: false,
             relax: 0,
+            mesh_diffusivity: None,
             re: None,
             be: None,
             reuse: false,
@@ -225,6 +258,7 @@ fn time_study_reuses_finished_runs() {
         redistribute: 0,
         redistribute_free: false,
         relax: 0,
+        mesh_diffusivity: None,
         re: None,
         be,
         reuse: true,

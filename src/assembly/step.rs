@@ -145,6 +145,10 @@ pub struct KernelParams {
     pub be: f64,
     /// Whether the convection term (G(u) v^n, φ) is assembled (skipped when v^n ≡ 0).
     pub convection: bool,
+    /// 1/D for the rate form of the BGN redistribution (`--mesh-diffusivity D`): adds
+    /// (1/(Dτ)) (Y − τ u^n, Z) to (K), so the nodes follow the flow and relax towards BGN
+    /// equilibrium at a rate per unit time. 0 is the paper's (K) (D = ∞).
+    pub mesh_drag: f64,
 }
 
 /// Per-element output: matrix entries (layout order), load for λ = 0 and the λ load b_λ.
@@ -177,6 +181,7 @@ pub fn step_element(
     let tau = p.tau;
     let visc = tau / p.re; // (2τ/Re)·½
     let bend = tau / p.be;
+    let drag = p.mesh_drag / tau;
     let pbase = nl * nl * PAIR_ENTRIES;
     let mut bg = vec![[0.0; 3]; nl];
     for (q, ev) in re.evals.iter().enumerate() {
@@ -225,9 +230,9 @@ pub fn step_element(
                     // (N): (Y·ν, h) − τ(u·ν, h).
                     e[12 + i] -= tau * m * nu[i];
                     e[15 + i] += m * nu[i];
-                    // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i).
+                    // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (1/(Dτ)) (Y_i, Z_i)].
                     e[18 + 2 * i] += m * nu[i];
-                    e[19 + 2 * i] += s;
+                    e[19 + 2 * i] += s + drag * m;
                 }
             }
             for c in 0..np {
@@ -243,7 +248,8 @@ pub fn step_element(
                 out.rhs_lambda[FIELDS * a + i] -= tau * pa * nu[i];
                 // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i): ∇_S X_i = P e_i exactly on the
                 // discrete surface, so the load is −(∇_S φ_a)_i.
-                out.rhs[FIELDS * a + field::Y + i] -= ga[i] * da;
+                // Rate form: + (1/D) (u^n_i, Z_i).
+                out.rhs[FIELDS * a + field::Y + i] += p.mesh_drag * pa * uq[i] - ga[i] * da;
             }
         }
     }

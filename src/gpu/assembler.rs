@@ -528,6 +528,7 @@ impl GpuAssembler {
                     tau: params.tau,
                     visc,
                     bend,
+                    mesh_drag: params.mesh_drag,
                     convection,
                     _pad: 0,
                 };
@@ -539,7 +540,9 @@ impl GpuAssembler {
                     tau: params.tau as f32,
                     visc: visc as f32,
                     bend: bend as f32,
+                    mesh_drag: params.mesh_drag as f32,
                     convection,
+                    _pad: [0; 3],
                 };
                 self.queue
                     .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));

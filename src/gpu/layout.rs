@@ -61,7 +61,7 @@ pub mod geo {
     }
 }
 
-/// Mirrors WGSL `StepParams` with `REAL = f64` (size 32, align 8).
+/// Mirrors WGSL `StepParams` with `REAL = f64` (size 40, align 8).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct StepParamsF64 {
@@ -71,13 +71,16 @@ pub struct StepParamsF64 {
     pub visc: f64,
     /// τ/Be.
     pub bend: f64,
+    /// 1/D of the rate form of BGN (0: the paper's (K)).
+    pub mesh_drag: f64,
     /// Nonzero: assemble the convection term.
     pub convection: u32,
     /// WGSL's implicit tail padding to the struct alignment of 8.
     pub _pad: u32,
 }
 
-/// Mirrors WGSL `StepParams` with `REAL = f32` (size 16).
+/// Mirrors WGSL `StepParams` with `REAL = f32` (size 20; padded to 32 here so the
+/// uniform buffer is a multiple of 16 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct StepParamsF32 {
@@ -87,8 +90,12 @@ pub struct StepParamsF32 {
     pub visc: f32,
     /// τ/Be.
     pub bend: f32,
+    /// 1/D of the rate form of BGN (0: the paper's (K)).
+    pub mesh_drag: f32,
     /// Nonzero: assemble the convection term.
     pub convection: u32,
+    /// Padding (not read by the shader).
+    pub _pad: [u32; 3],
 }
 
 /// Mirrors WGSL `Chunk`: the elements one pair of dispatches covers (size 16).

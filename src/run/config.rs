@@ -56,6 +56,9 @@ pub struct RunOptions {
     pub redistribute_free: Option<bool>,
     /// Shape-relaxation pseudo-steps before step 0 (0: none).
     pub relax: Option<usize>,
+    /// Rate form of the BGN redistribution with this mesh diffusivity D (unset: the paper's
+    /// (K), BGN equilibrium every step).
+    pub mesh_diffusivity: Option<f64>,
     /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
     pub adaptive: Option<bool>,
     /// Linear solver backend (auto, mumps, faer, faer-amd, faer-metis, umfpack, umfpack-amd).
@@ -148,6 +151,9 @@ pub struct RunConfig {
     /// Shape-relaxation pseudo-steps before step 0.
     #[serde(default)]
     pub relax: usize,
+    /// Mesh diffusivity D of the rate form of BGN (None: the paper's (K)).
+    #[serde(default)]
+    pub mesh_diffusivity: Option<f64>,
     /// Adaptive τ.
     #[serde(default)]
     pub adaptive: bool,
@@ -166,6 +172,24 @@ pub struct RunConfig {
     /// Precision.
     #[serde(default = "default_precision")]
     pub precision: String,
+}
+
+impl RunConfig {
+    /// The time step's physical and scheme parameters.
+    pub fn step_params(&self) -> crate::scheme::step::StepParams {
+        crate::scheme::step::StepParams {
+            tau: self.tau,
+            re: self.re,
+            be: self.be,
+            volume_constraint: self.volume_constraint,
+            mesh_diffusivity: self.mesh_diffusivity,
+        }
+    }
+
+    /// The rate form's coefficient 1/(Dτ) of (Y, Z) in (K); 0 for the paper's (K).
+    pub fn mesh_drag(&self) -> f64 {
+        self.mesh_diffusivity.map_or(0.0, |d| 1.0 / (d * self.tau))
+    }
 }
 
 fn default_backend() -> String {
@@ -225,6 +249,7 @@ impl RunOptions {
             redistribute,
             redistribute_free,
             relax,
+            mesh_diffusivity,
             adaptive,
             solver,
             reuse_lu,
@@ -328,6 +353,10 @@ impl RunOptions {
             redistribute: self.redistribute.unwrap_or(0),
             redistribute_free: self.redistribute_free.unwrap_or(false),
             relax: self.relax.unwrap_or(0),
+            mesh_diffusivity: self
+                .mesh_diffusivity
+                .map(|d| positive("mesh-diffusivity", d))
+                .transpose()?,
             adaptive: self.adaptive.unwrap_or(false),
             solver: {
                 // `auto` is resolved here, so config.toml and summary.json name the backend.

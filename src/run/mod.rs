@@ -10,7 +10,7 @@ use crate::mesh::load::load_surface_lifted;
 use crate::mesh::{LoadError, Surface};
 use crate::scheme::curvature::{bgn_mean_curvature, CurvatureError};
 use crate::scheme::step::{divergence_error, StepError};
-use crate::scheme::{diagnostics, Diagnostics, State, StepParams, StepReport, Stepper};
+use crate::scheme::{diagnostics, Diagnostics, State, StepReport, Stepper};
 pub use config::{ConfigError, RunConfig, RunOptions};
 use output::{CsvWriter, Frames};
 use serde::Serialize;
@@ -324,12 +324,7 @@ impl Run {
             !config.redistribute_free,
         )?;
         output::prepare_dir(&config.out)?;
-        let params = StepParams {
-            tau: config.tau,
-            re: config.re,
-            be: config.be,
-            volume_constraint: config.volume_constraint,
-        };
+        let params = config.step_params();
         let re_el = ReferenceElement::new(config.order);
         let n = surface.velocity.n_nodes;
         let scene = config.scenario;
@@ -339,7 +334,7 @@ impl Run {
         let mut state = State {
             u: initial_u(&surface),
             y: vec![[0.0; 3]; n],
-            h: bgn_mean_curvature(&surface, &re_el)?,
+            h: bgn_mean_curvature(&surface, &re_el, config.mesh_drag())?,
             p: vec![0.0; surface.pressure.n_nodes],
             ..Default::default()
         };
@@ -352,15 +347,18 @@ impl Run {
         // size h^{k−1}, which the bending force turns into a mesh-scale flow in step 1 (SPEC
         // §9; measured: without bending the step-1 kick is gone). Pseudo-steps with u reset to
         // u⁰ let the discrete surface relax that noise (a normal change of O(h^{k+1}), within
-        // the interpolation error) and reach BGN equilibrium, before t = 0.
+        // the interpolation error) and reach BGN equilibrium, before t = 0. They use the
+        // paper's (K) even with the rate form, which would carry the nodes along u⁰.
         if config.relax > 0 {
+            stepper.params.mesh_diffusivity = None;
             for _ in 0..config.relax {
                 stepper.step(&mut surface, &mut state)?;
                 // u⁰ at the moved nodes (for the Killing field this keeps div_P u⁰ = 0).
                 state.u = initial_u(&surface);
                 state.y = vec![[0.0; 3]; n];
             }
-            state.h = bgn_mean_curvature(&surface, &re_el)?;
+            stepper.params.mesh_diffusivity = config.mesh_diffusivity;
+            state.h = bgn_mean_curvature(&surface, &re_el, config.mesh_drag())?;
             state.step = 0;
             state.t = 0.0;
             state.prev_tau = 0.0;
@@ -422,23 +420,12 @@ impl Run {
         let mut config = ck.config.clone();
         config.out = dir.to_path_buf();
         if let Some(t) = t_end {
-            let opts = RunOptions {
-                t_end: Some(t),
-                tau: Some(config.tau),
-                ..Default::default()
-            };
-            let _ = opts;
             config.t_end = t;
             config.steps = (t / config.tau).round() as usize;
         }
         let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
         surface.nodes = ck.nodes.clone();
-        let params = StepParams {
-            tau: config.tau,
-            re: config.re,
-            be: config.be,
-            volume_constraint: config.volume_constraint,
-        };
+        let params = config.step_params();
         let re_el = ReferenceElement::new(config.order);
         let mut stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
             .map_err(StepError::from)?;

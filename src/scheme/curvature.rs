@@ -83,11 +83,14 @@ pub fn mean_curvature_with(
 /// This is the H that the first step would return for τ → 0, so E_H(0) computed from it is
 /// the same discrete quantity as E_H(t) later (the projected curvature of
 /// [`discrete_mean_curvature`] is not: on a flat-faceted mesh the two differ by a factor).
+/// `drag` is the rate form's 1/(Dτ) (`--mesh-diffusivity D`), 0 for the paper's (K): with
+/// it the first step keeps the nodes in place, and H(0) must not include BGN's jump either.
 pub fn bgn_mean_curvature(
     surface: &Surface,
     re: &ReferenceElement,
+    drag: f64,
 ) -> Result<Vec<f64>, CurvatureError> {
-    Ok(bgn_system(surface, re)?.0)
+    Ok(bgn_system_with(surface, re, NormalForm::Consistent, drag)?.0)
 }
 
 /// How the products (H ν, Z) of (K) and (Y·ν, h) of (N) are integrated.
@@ -106,14 +109,16 @@ pub fn bgn_system(
     surface: &Surface,
     re: &ReferenceElement,
 ) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
-    bgn_system_with(surface, re, NormalForm::Consistent)
+    bgn_system_with(surface, re, NormalForm::Consistent, 0.0)
 }
 
-/// As [`bgn_system`], with the normal products integrated as `form` says.
+/// As [`bgn_system`], with the normal products integrated as `form` says and `drag` (Y, Z)
+/// added to (K) (the rate form of BGN with u = 0; 0 for the paper's (K)).
 pub fn bgn_system_with(
     surface: &Surface,
     re: &ReferenceElement,
     form: NormalForm,
+    drag: f64,
 ) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
     use crate::assembly::pattern::Pattern;
     let nl = re.n_nodes();
@@ -149,7 +154,7 @@ pub fn bgn_system_with(
                             a[(4 * ta) * nd + 4 * tb + 1 + i] += m * g.normal[i];
                             a[(4 * ta + 1 + i) * nd + 4 * tb] += m * g.normal[i];
                         }
-                        a[(4 * ta + 1 + i) * nd + 4 * tb + 1 + i] += s;
+                        a[(4 * ta + 1 + i) * nd + 4 * tb + 1 + i] += s + drag * m;
                     }
                 }
                 for i in 0..3 {

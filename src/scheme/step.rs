@@ -24,6 +24,9 @@ pub struct StepParams {
     pub be: f64,
     /// Whether the enclosed volume is held by λ.
     pub volume_constraint: bool,
+    /// D of the rate form of BGN redistribution (`--mesh-diffusivity`); `None` is the
+    /// paper's (K), the nodes sent to BGN equilibrium every step.
+    pub mesh_diffusivity: Option<f64>,
 }
 
 /// The evolving unknowns (X lives in the surface's nodes).
@@ -232,6 +235,7 @@ impl Stepper {
             re: p.re,
             be: p.be,
             convection,
+            mesh_drag: p.mesh_diffusivity.map_or(0.0, f64::recip),
         };
         let (lm, ld) = (self.layout.len(), self.layout.local_dofs());
         let re = &self.re;

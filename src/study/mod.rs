@@ -131,7 +131,8 @@ fn level_mesh(scenario: &str, l: usize) -> String {
 }
 
 /// Refinement study over icosphere levels; writes convergence.csv and two plots into `out`.
-/// `redistribute` BGN sweeps of each initial mesh (0: none) remove the first-step kick.
+/// `base` holds the options every level shares beyond mesh, order and τ (e.g. `--relax`,
+/// `--redistribute`, `--mesh-diffusivity`).
 pub fn convergence(
     scenario: &str,
     levels: (usize, usize),
@@ -139,8 +140,7 @@ pub fn convergence(
     scaling: TauScaling,
     tau_c: f64,
     t_end: f64,
-    redistribute: usize,
-    relax: usize,
+    base: RunOptions,
     out: &Path,
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<StudyRow>, RunError> {
@@ -166,9 +166,7 @@ pub fn convergence(
                 order: Some(order),
                 tau: Some(t_end / steps as f64),
                 steps: Some(steps),
-                redistribute: Some(redistribute),
-                relax: Some(relax),
-                ..Default::default()
+                ..base.clone()
             },
             interrupt.clone(),
         )?;
@@ -274,6 +272,8 @@ pub struct TimeStudy<'a> {
     pub redistribute_free: bool,
     /// Shape-relaxation pseudo-steps before t = 0 (`--relax`).
     pub relax: usize,
+    /// Rate form of BGN with this mesh diffusivity (`--mesh-diffusivity`).
+    pub mesh_diffusivity: Option<f64>,
     /// Re, Be other than the scene's.
     pub re: Option<f64>,
     /// See `re`.
@@ -323,6 +323,7 @@ pub fn time_convergence(
             redistribute: Some(study.redistribute),
             redistribute_free: Some(study.redistribute_free),
             relax: Some(study.relax),
+            mesh_diffusivity: study.mesh_diffusivity,
             re: study.re,
             be: study.be,
             ..Default::default()
@@ -437,11 +438,14 @@ pub fn time_convergence(
         study.scenario, study.mesh, study.order
     );
     let mut text = format!(
-        "# {setting}, redistribute {} (free: {}), relax {}, Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
+        "# {setting}, redistribute {} (free: {}), relax {}, BGN {}, Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
          tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,err_dist,eoc_dist,wall_s\n",
         study.redistribute,
         study.redistribute_free,
         study.relax,
+        study
+            .mesh_diffusivity
+            .map_or("as (K) (equilibrium each step)".to_string(), |d| format!("rate form, D = {d}")),
         r.re,
         r.be,
         r.tau

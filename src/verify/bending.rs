@@ -59,6 +59,7 @@ pub fn bending_variation(level: usize, k: usize) -> Result<BendingVariation, Cur
         re: 1.0,
         be,
         convection: false,
+        mesh_drag: 0.0,
     };
     let s = Surface::new(
         "perturbed-sphere",

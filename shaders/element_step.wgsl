@@ -141,8 +141,8 @@ fn node_loads(el: u32, a: u32) {
             r[i] += pa * uq[i];
             rl[i] -= tau * pa * nu[i];
             // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i) = −(∇_S φ_a)_i on the discrete surface.
-            // Rate form of BGN: + (1/D) (u^n_i, Z_i).
-            r[4u + i] += params.mesh_drag * pa * uq[i] - ga[i] * da;
+            // Rate form of BGN: + (1/D) ((u^n·ν) ν_i, Z_i).
+            r[4u + i] += params.mesh_drag * pa * dot3(uq, nu) * nu[i] - ga[i] * da;
         }
     }
     let out = el * LOCAL_DOFS + FIELDS * a;

@@ -319,9 +319,9 @@ struct RunArgs {
     /// interpolated nodes (the first-step kick of SPEC §9) before the clock starts.
     #[arg(long)]
     relax: Option<usize>,
-    /// Rate form of the BGN redistribution: the nodes follow the flow and relax towards
-    /// BGN equilibrium with mesh diffusivity D (length²/time), so the tangential mesh
-    /// motion per step is O(τ). Unset: the paper's (K), which sends the nodes towards
+    /// Rate form of the BGN redistribution: the nodes move with the normal velocity and
+    /// relax tangentially towards BGN equilibrium with mesh diffusivity D (length²/time), so
+    /// the tangential mesh motion per step is O(τ). Unset: the paper's (K), which sends the nodes towards
     /// equilibrium by a τ-independent amount every step.
     #[arg(long, value_name = "D")]
     mesh_diffusivity: Option<f64>,

@@ -179,20 +179,13 @@ fn volume_constraint_holds_volume() {
 fn first_order_in_tau_on_the_killing_scene() {
     let dir = tempfile::tempdir().expect("tempdir");
     let rows = fds_gpu::study::time_convergence(
-        &fds_gpu::study::TimeStudy {
-            scenario: "killing",
-            mesh: "sphere:1",
-            order: 2,
-            taus: &[0.04, 0.02, 0.01, 0.005, 0.0005],
-            t_end: 0.5,
-            redistribute: 0,
-            redistribute_free: false,
-            relax: 0,
-            mesh_diffusivity: None,
-            re: None,
-            be: None,
-            reuse: false,
-        },
+        &fds_gpu::study::TimeStudy::new(
+            "killing",
+            "sphere:1",
+            2,
+            &[0.04, 0.02, 0.01, 0.005, 0.0005],
+            0.5,
+        ),
         dir.path(),
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     )
@@ -206,6 +199,47 @@ fn first_order_in_tau_on_the_killing_scene() {
         for c in 1..4 {
             assert!(r.eoc[c] >= 0.8, "τ = {}: EOC {:?} below 0.8", r.tau, r.eoc);
         }
+    }
+}
+
+/// First order in τ on the perturbed sphere (volume constraint on, Re = 1) with the rate
+/// form of BGN, which makes the τ → 0 limit exist (the paper's (K) moves the nodes by a
+/// τ-independent amount per step; on this mesh its runs blow up below τ ≈ 8e−6, README).
+/// Neighbour differences (no reference) of E_H(T), E_kin(T) and the surface at T, with the
+/// order measured against τ_j − τ_{j+1}: EOC ≥ 0.8 for the finest pair (E_H(T) reaches it
+/// last, below τ ≈ 3e−5 on this mesh; README).
+#[test]
+fn first_order_in_tau_on_the_perturbed_sphere_with_the_rate_form() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rows = fds_gpu::study::time_convergence(
+        &fds_gpu::study::TimeStudy {
+            mesh_diffusivity: Some(10.0),
+            ..fds_gpu::study::TimeStudy::new(
+                "perturbed-sphere",
+                "perturbed-sphere:1",
+                2,
+                &[3.125e-5, 1.5625e-5, 7.8125e-6],
+                0.1,
+            )
+        },
+        dir.path(),
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    )
+    .expect("study");
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        println!(
+            "τ = {} → {}: |ΔE_H| {:.3e}, |ΔE_kin| {:.3e}, Δdistance {:.3e}; EOC {:.3?}",
+            r.tau, r.next_tau, r.diff[0], r.diff[1], r.diff[2], r.eoc_diff
+        );
+    }
+    let last = &rows[1];
+    for c in 0..3 {
+        assert!(
+            last.eoc_diff[c] >= 0.8,
+            "EOC of the neighbour differences {:?} below 0.8",
+            last.eoc_diff
+        );
     }
 }
 
@@ -250,18 +284,9 @@ fn relaxation_removes_the_killing_first_step_kick() {
 fn time_study_reuses_finished_runs() {
     let dir = tempfile::tempdir().expect("tempdir");
     let study = |be: Option<f64>| fds_gpu::study::TimeStudy {
-        scenario: "killing",
-        mesh: "sphere:1",
-        order: 2,
-        taus: &[0.04, 0.02, 0.01],
-        t_end: 0.08,
-        redistribute: 0,
-        redistribute_free: false,
-        relax: 0,
-        mesh_diffusivity: None,
-        re: None,
         be,
         reuse: true,
+        ..fds_gpu::study::TimeStudy::new("killing", "sphere:1", 2, &[0.04, 0.02, 0.01], 0.08)
     };
     let flag = || std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let first = fds_gpu::study::time_convergence(&study(None), dir.path(), flag()).expect("study");

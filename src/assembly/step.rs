@@ -146,8 +146,9 @@ pub struct KernelParams {
     /// Whether the convection term (G(u) v^n, φ) is assembled (skipped when v^n ≡ 0).
     pub convection: bool,
     /// 1/D for the rate form of the BGN redistribution (`--mesh-diffusivity D`): adds
-    /// (1/(Dτ)) (Y − τ u^n, Z) to (K), so the nodes follow the flow and relax towards BGN
-    /// equilibrium at a rate per unit time. 0 is the paper's (K) (D = ∞).
+    /// (1/(Dτ)) (Y − τ (u^n·ν) ν, Z) to (K), so the nodes move with the normal velocity and
+    /// relax tangentially towards BGN equilibrium at a rate per unit time. 0 is the paper's
+    /// (K) (D = ∞).
     pub mesh_drag: f64,
 }
 
@@ -201,6 +202,7 @@ pub fn step_element(
                 vq[c] += phi[a] * v[a][c];
             }
         }
+        let un = dot(uq, nu);
         for b in 0..nl {
             let gb = g.grads[b];
             for i in 0..3 {
@@ -248,8 +250,8 @@ pub fn step_element(
                 out.rhs_lambda[FIELDS * a + i] -= tau * pa * nu[i];
                 // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i): ∇_S X_i = P e_i exactly on the
                 // discrete surface, so the load is −(∇_S φ_a)_i.
-                // Rate form: + (1/D) (u^n_i, Z_i).
-                out.rhs[FIELDS * a + field::Y + i] += p.mesh_drag * pa * uq[i] - ga[i] * da;
+                // Rate form: + (1/D) ((u^n·ν) ν_i, Z_i).
+                out.rhs[FIELDS * a + field::Y + i] += p.mesh_drag * pa * un * nu[i] - ga[i] * da;
             }
         }
     }

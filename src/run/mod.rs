@@ -206,6 +206,8 @@ pub struct Summary {
     pub be: f64,
     /// Constraint on.
     pub volume_constraint: bool,
+    /// D of the rate form of BGN (`--mesh-diffusivity`); null: the paper's (K).
+    pub mesh_diffusivity: Option<f64>,
     /// |S(0)|.
     pub area0: f64,
     /// |Ω(0)|.
@@ -753,6 +755,7 @@ impl Run {
             re: self.config.re,
             be: self.config.be,
             volume_constraint: self.config.volume_constraint,
+            mesh_diffusivity: self.config.mesh_diffusivity,
             area0: self.diag0.area,
             volume0: self.diag0.volume,
             e_div: e.e_div,

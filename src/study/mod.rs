@@ -282,6 +282,34 @@ pub struct TimeStudy<'a> {
     pub reuse: bool,
 }
 
+impl<'a> TimeStudy<'a> {
+    /// A study of `scenario` on `mesh` with order k, τ values `taus` (finest last) and end
+    /// time `t_end`; everything else as the scene has it (no sweeps, no relaxation, the
+    /// paper's (K), no reuse).
+    pub fn new(
+        scenario: &'a str,
+        mesh: &'a str,
+        order: usize,
+        taus: &'a [f64],
+        t_end: f64,
+    ) -> Self {
+        Self {
+            scenario,
+            mesh,
+            order,
+            taus,
+            t_end,
+            redistribute: 0,
+            redistribute_free: false,
+            relax: 0,
+            mesh_diffusivity: None,
+            re: None,
+            be: None,
+            reuse: false,
+        }
+    }
+}
+
 /// Time-step study at a fixed mesh against the finest τ: RMS nodal errors of X(T) and u(T)
 /// (one mesh, so nodes correspond), the errors of E_H(T), E_kin(T), the shape error
 /// (the normal part of X(T) − X_ref(T)) and the distance of the nodes X(T) to the

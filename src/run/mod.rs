@@ -350,7 +350,7 @@ impl Run {
         // §9; measured: without bending the step-1 kick is gone). Pseudo-steps with u reset to
         // u⁰ let the discrete surface relax that noise (a normal change of O(h^{k+1}), within
         // the interpolation error) and reach BGN equilibrium, before t = 0. They use the
-        // paper's (K) even with the rate form, which would carry the nodes along u⁰.
+        // paper's (K) even with the rate form: reaching BGN equilibrium is their purpose.
         if config.relax > 0 {
             stepper.params.mesh_diffusivity = None;
             for _ in 0..config.relax {

@@ -101,15 +101,8 @@ enum StudyKind {
         /// End time.
         #[arg(long, default_value_t = 0.2)]
         t_end: f64,
-        /// BGN redistribution sweeps of each initial mesh (re-projected onto the exact surface).
-        #[arg(long, default_value_t = 0)]
-        redistribute: usize,
-        /// Shape-relaxation pseudo-steps before t = 0 (removes the first-step kick).
-        #[arg(long, default_value_t = 0)]
-        relax: usize,
-        /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
-        #[arg(long, value_name = "D")]
-        mesh_diffusivity: Option<f64>,
+        #[command(flatten)]
+        scheme: StudyScheme,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -184,19 +177,8 @@ struct TimeArgs {
     /// End time.
     #[arg(long, default_value_t = 0.2)]
     t_end: f64,
-    /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
-    #[arg(long, default_value_t = 0)]
-    redistribute: usize,
-    /// The sweeps leave the nodes on the discrete surface (no projection).
-    #[arg(long)]
-    redistribute_free: bool,
-    /// Shape-relaxation pseudo-steps before t = 0 (as `run --relax`; they use each
-    /// run's τ).
-    #[arg(long, default_value_t = 0)]
-    relax: usize,
-    /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
-    #[arg(long, value_name = "D")]
-    mesh_diffusivity: Option<f64>,
+    #[command(flatten)]
+    scheme: StudyScheme,
     /// Re (default: the scene's).
     #[arg(long)]
     re: Option<f64>,
@@ -216,18 +198,50 @@ impl TimeArgs {
     /// The library's study setting, with the parsed τ list.
     fn study<'a>(&'a self, taus: &'a [f64]) -> fds_gpu::study::TimeStudy<'a> {
         fds_gpu::study::TimeStudy {
-            scenario: &self.scenario,
-            mesh: &self.mesh,
-            order: self.order,
-            taus,
-            t_end: self.t_end,
-            redistribute: self.redistribute,
-            redistribute_free: self.redistribute_free,
-            relax: self.relax,
-            mesh_diffusivity: self.mesh_diffusivity,
-            re: self.re,
-            be: self.be,
+            base: RunOptions {
+                re: self.re,
+                be: self.be,
+                ..self.scheme.options()
+            },
             reuse: self.reuse,
+            ..fds_gpu::study::TimeStudy::new(
+                &self.scenario,
+                &self.mesh,
+                self.order,
+                taus,
+                self.t_end,
+            )
+        }
+    }
+}
+
+/// The scheme options every run of a study shares (as the `run` flags of the same names).
+#[derive(Args)]
+struct StudyScheme {
+    /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
+    #[arg(long, default_value_t = 0)]
+    redistribute: usize,
+    /// The sweeps leave the nodes on the discrete surface (no projection).
+    #[arg(long)]
+    redistribute_free: bool,
+    /// Shape-relaxation pseudo-steps before t = 0 (removes the first-step kick; they use
+    /// each run's τ).
+    #[arg(long, default_value_t = 0)]
+    relax: usize,
+    /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
+    #[arg(long, value_name = "D")]
+    mesh_diffusivity: Option<f64>,
+}
+
+impl StudyScheme {
+    /// As run options (the rest unset).
+    fn options(&self) -> RunOptions {
+        RunOptions {
+            redistribute: Some(self.redistribute),
+            redistribute_free: Some(self.redistribute_free),
+            relax: Some(self.relax),
+            mesh_diffusivity: self.mesh_diffusivity,
+            ..Default::default()
         }
     }
 }
@@ -321,8 +335,8 @@ struct RunArgs {
     relax: Option<usize>,
     /// Rate form of the BGN redistribution: the nodes move with the normal velocity and
     /// relax tangentially towards BGN equilibrium with mesh diffusivity D (length²/time), so
-    /// the tangential mesh motion per step is O(τ). Unset: the paper's (K), which sends the nodes towards
-    /// equilibrium by a τ-independent amount every step.
+    /// the tangential mesh motion per step is O(τ). Unset: the paper's (K), which sends the
+    /// nodes towards equilibrium by a τ-independent amount every step.
     #[arg(long, value_name = "D")]
     mesh_diffusivity: Option<f64>,
     /// Adaptive time stepping: a step that trips the stability guard is rejected and
@@ -791,9 +805,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
             tau_scaling,
             tau_c,
             t_end,
-            redistribute,
-            relax,
-            mesh_diffusivity,
+            scheme,
             out,
         } => {
             let lv = parse_levels(&levels)?;
@@ -809,12 +821,7 @@ fn study_cmd(what: StudyKind) -> Result<()> {
                 scaling,
                 tau_c,
                 t_end,
-                fds_gpu::run::RunOptions {
-                    redistribute: Some(redistribute),
-                    relax: Some(relax),
-                    mesh_diffusivity,
-                    ..Default::default()
-                },
+                scheme.options(),
                 &out,
                 interrupt,
             )?;

@@ -213,7 +213,10 @@ fn first_order_in_tau_on_the_perturbed_sphere_with_the_rate_form() {
     let dir = tempfile::tempdir().expect("tempdir");
     let rows = fds_gpu::study::time_convergence(
         &fds_gpu::study::TimeStudy {
-            mesh_diffusivity: Some(10.0),
+            base: RunOptions {
+                mesh_diffusivity: Some(10.0),
+                ..Default::default()
+            },
             ..fds_gpu::study::TimeStudy::new(
                 "perturbed-sphere",
                 "perturbed-sphere:1",
@@ -284,7 +287,10 @@ fn relaxation_removes_the_killing_first_step_kick() {
 fn time_study_reuses_finished_runs() {
     let dir = tempfile::tempdir().expect("tempdir");
     let study = |be: Option<f64>| fds_gpu::study::TimeStudy {
-        be,
+        base: RunOptions {
+            be,
+            ..Default::default()
+        },
         reuse: true,
         ..fds_gpu::study::TimeStudy::new("killing", "sphere:1", 2, &[0.04, 0.02, 0.01], 0.08)
     };

@@ -266,18 +266,9 @@ pub struct TimeStudy<'a> {
     pub taus: &'a [f64],
     /// End time T.
     pub t_end: f64,
-    /// BGN redistribution sweeps of the initial mesh.
-    pub redistribute: usize,
-    /// The sweeps leave the nodes on the discrete surface (no projection).
-    pub redistribute_free: bool,
-    /// Shape-relaxation pseudo-steps before t = 0 (`--relax`).
-    pub relax: usize,
-    /// Rate form of BGN with this mesh diffusivity (`--mesh-diffusivity`).
-    pub mesh_diffusivity: Option<f64>,
-    /// Re, Be other than the scene's.
-    pub re: Option<f64>,
-    /// See `re`.
-    pub be: Option<f64>,
+    /// The options every run shares beyond mesh, order and τ (as for [`convergence`]:
+    /// `--redistribute`, `--relax`, `--mesh-diffusivity`, Re, Be, …).
+    pub base: RunOptions,
     /// Reuse a run whose directory holds a completed checkpoint of the same configuration.
     pub reuse: bool,
 }
@@ -285,7 +276,7 @@ pub struct TimeStudy<'a> {
 impl<'a> TimeStudy<'a> {
     /// A study of `scenario` on `mesh` with order k, τ values `taus` (finest last) and end
     /// time `t_end`; everything else as the scene has it (no sweeps, no relaxation, the
-    /// paper's (K), no reuse).
+    /// paper's (K), the scene's Re and Be, no reuse).
     pub fn new(
         scenario: &'a str,
         mesh: &'a str,
@@ -299,12 +290,7 @@ impl<'a> TimeStudy<'a> {
             order,
             taus,
             t_end,
-            redistribute: 0,
-            redistribute_free: false,
-            relax: 0,
-            mesh_diffusivity: None,
-            re: None,
-            be: None,
+            base: RunOptions::default(),
             reuse: false,
         }
     }
@@ -348,13 +334,7 @@ pub fn time_convergence(
             order: Some(study.order),
             tau: Some(t_end / steps as f64),
             steps: Some(steps),
-            redistribute: Some(study.redistribute),
-            redistribute_free: Some(study.redistribute_free),
-            relax: Some(study.relax),
-            mesh_diffusivity: study.mesh_diffusivity,
-            re: study.re,
-            be: study.be,
-            ..Default::default()
+            ..study.base.clone()
         };
         let (s, run) = match study
             .reuse
@@ -468,10 +448,11 @@ pub fn time_convergence(
     let mut text = format!(
         "# {setting}, redistribute {} (free: {}), relax {}, BGN {}, Re {}, Be {}; reference tau = {}; err_x, err_u: RMS over the nodes of X(T), u(T) against the reference; err_shape: RMS of (X(T) - X_ref(T))·nu_ref; err_dist: RMS of the distance of X(T) to the reference surface S_ref(T)\n\
          tau,err_x,eoc_x,err_u,eoc_u,err_e_helfrich,eoc_e_helfrich,err_e_kinetic,eoc_e_kinetic,err_shape,eoc_shape,err_dist,eoc_dist,wall_s\n",
-        study.redistribute,
-        study.redistribute_free,
-        study.relax,
+        study.base.redistribute.unwrap_or(0),
+        study.base.redistribute_free.unwrap_or(false),
+        study.base.relax.unwrap_or(0),
         study
+            .base
             .mesh_diffusivity
             .map_or("as (K) (equilibrium each step)".to_string(), |d| format!("rate form, D = {d}")),
         r.re,

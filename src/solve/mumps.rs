@@ -45,8 +45,16 @@ extern "C" {
 /// instances (tests run several in parallel threads) keeps that safe.
 static MUMPS_LOCK: Mutex<()> = Mutex::new(());
 
-/// ICNTL(7) = 7: MUMPS chooses the ordering (SCOTCH, METIS, PORD or AMF) from the pattern.
-const ORDERING_AUTO: c_int = 7;
+/// ICNTL(7) = 4: PORD, MUMPS's own nested-dissection/minimum-degree hybrid.
+///
+/// Not the automatic choice (ICNTL(7) = 7), which picks SCOTCH on Debian's build: SCOTCH's
+/// orderings draw on a time-seeded random generator, so two runs of one command got
+/// different orderings and differed in round-off (perturbed-sphere:2, k = 3: E_kin to 1e−15,
+/// ΔA to 1e−10 relative; `scripts/acceptance-runs.sh` twice, then
+/// `scripts/compare-diagnostics.py --exact`). PORD is deterministic (bit-identical repeats)
+/// and within 3 % of SCOTCH's factorization time at bunny 5k (4 steps: 5.89 s against
+/// 5.73 s; AMF 9.69 s).
+const ORDERING_PORD: c_int = 4;
 
 fn mumps_err(what: &str, info1: c_int, info2: c_int) -> SolveError {
     let message = match info1 {
@@ -128,7 +136,7 @@ impl MumpsSolver {
                     nnz as i64,
                     irn.as_mut_ptr(),
                     jcn.as_mut_ptr(),
-                    ORDERING_AUTO,
+                    ORDERING_PORD,
                     &mut info,
                     &mut info2,
                 )

@@ -14,9 +14,10 @@
 //! lavapipe), `FDS_GPU_ADAPTER` an adapter by name.
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput};
+use fds_gpu::assembly::element_loop::{CpuElementLoop, ElementLoop};
 use fds_gpu::assembly::step::KernelParams;
 use fds_gpu::fe::geometry::{ReferenceElement, Vec3};
-use fds_gpu::gpu::{CpuTwinAssembler, GpuAssembler, GpuContext, Precision};
+use fds_gpu::gpu::{GpuAssembler, GpuContext, Precision};
 use fds_gpu::mesh::builtin::{icosphere, ExactSurface};
 use fds_gpu::mesh::Surface;
 use std::cell::RefCell;
@@ -122,7 +123,7 @@ fn main() {
             let (u, v) = fields(&s);
             group.throughput(Throughput::Elements(ne as u64));
 
-            let mut cpu = CpuTwinAssembler::new(&re, &s.velocity.cells);
+            let mut cpu = CpuElementLoop::new(&re, &s.velocity.cells);
             for (threads, pool) in &pools {
                 let id = format!("k{k}/cpu-{threads}t/{ne}");
                 let row = Row {
@@ -139,7 +140,7 @@ fn main() {
                     b.iter_custom(|iters| {
                         let t0 = Instant::now();
                         for _ in 0..iters {
-                            pool.install(|| cpu.assemble(&s.nodes, &u, &v, params))
+                            pool.install(|| cpu.evaluate(&s.nodes, &u, &v, params))
                                 .expect("CPU twin");
                         }
                         let dt = t0.elapsed();

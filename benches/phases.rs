@@ -65,7 +65,7 @@ fn main() {
                 if backend == "gpu" {
                     let g = GpuAssembler::for_surface(ctx.as_ref().unwrap(), &s, Precision::F64)
                         .expect("gpu");
-                    stepper.use_gpu(g);
+                    stepper.use_element_loop(Box::new(g));
                 }
                 let mut acc = [0.0f64; 8];
                 for _ in 0..steps {

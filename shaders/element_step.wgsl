@@ -28,9 +28,9 @@ fn geo3(at: u32) -> vec3<REAL> {
 }
 
 fn node_pair(el: u32, a: u32, b: u32) {
-    // The 24 pair entries as vec3 rows (no dynamically indexed local arrays):
-    //   uu[i][j] = entry 4i+j, uh[i] = 4i+3, hu = 12..15, hy = 15..18, yh[i] = 18+2i,
-    //   yy[i] = 19+2i.
+    // The pair entries as vec3 rows (no dynamically indexed local arrays): uu_i = (M) row
+    // u_i, columns u_j; uh = (M) rows u_i, column H; hu, hy = (N) row H; yh = (K) rows Y_i,
+    // column H; yy = (K) diagonal Y_i–Y_i (the same for every i).
     var uu0 = vec3<REAL>(0.0, 0.0, 0.0);
     var uu1 = vec3<REAL>(0.0, 0.0, 0.0);
     var uu2 = vec3<REAL>(0.0, 0.0, 0.0);
@@ -77,54 +77,59 @@ fn node_pair(el: u32, a: u32, b: u32) {
         yh += mnu;
         yy += s + drag * m;
     }
+    // Each entry at its offset in the layout table (fds_gpu::assembly::layout::PAIR_TABLE).
     let out = el * LOCAL_ENTRIES + (a * NL + b) * PAIR_ENTRIES;
-    element_matrix[out + 0u] = uu0.x;
-    element_matrix[out + 1u] = uu0.y;
-    element_matrix[out + 2u] = uu0.z;
-    element_matrix[out + 3u] = uh.x;
-    element_matrix[out + 4u] = uu1.x;
-    element_matrix[out + 5u] = uu1.y;
-    element_matrix[out + 6u] = uu1.z;
-    element_matrix[out + 7u] = uh.y;
-    element_matrix[out + 8u] = uu2.x;
-    element_matrix[out + 9u] = uu2.y;
-    element_matrix[out + 10u] = uu2.z;
-    element_matrix[out + 11u] = uh.z;
-    element_matrix[out + 12u] = hu.x;
-    element_matrix[out + 13u] = hu.y;
-    element_matrix[out + 14u] = hu.z;
-    element_matrix[out + 15u] = hy.x;
-    element_matrix[out + 16u] = hy.y;
-    element_matrix[out + 17u] = hy.z;
-    element_matrix[out + 18u] = yh.x;
-    element_matrix[out + 19u] = yy;
-    element_matrix[out + 20u] = yh.y;
-    element_matrix[out + 21u] = yy;
-    element_matrix[out + 22u] = yh.z;
-    element_matrix[out + 23u] = yy;
+    element_matrix[out + PAIR_UU_0_0] = uu0.x;
+    element_matrix[out + PAIR_UU_0_1] = uu0.y;
+    element_matrix[out + PAIR_UU_0_2] = uu0.z;
+    element_matrix[out + PAIR_UU_1_0] = uu1.x;
+    element_matrix[out + PAIR_UU_1_1] = uu1.y;
+    element_matrix[out + PAIR_UU_1_2] = uu1.z;
+    element_matrix[out + PAIR_UU_2_0] = uu2.x;
+    element_matrix[out + PAIR_UU_2_1] = uu2.y;
+    element_matrix[out + PAIR_UU_2_2] = uu2.z;
+    element_matrix[out + PAIR_UH_0] = uh.x;
+    element_matrix[out + PAIR_UH_1] = uh.y;
+    element_matrix[out + PAIR_UH_2] = uh.z;
+    element_matrix[out + PAIR_HU_0] = hu.x;
+    element_matrix[out + PAIR_HU_1] = hu.y;
+    element_matrix[out + PAIR_HU_2] = hu.z;
+    element_matrix[out + PAIR_HY_0] = hy.x;
+    element_matrix[out + PAIR_HY_1] = hy.y;
+    element_matrix[out + PAIR_HY_2] = hy.z;
+    element_matrix[out + PAIR_YH_0] = yh.x;
+    element_matrix[out + PAIR_YH_1] = yh.y;
+    element_matrix[out + PAIR_YH_2] = yh.z;
+    element_matrix[out + PAIR_YY_0] = yy;
+    element_matrix[out + PAIR_YY_1] = yy;
+    element_matrix[out + PAIR_YY_2] = yy;
 }
 
 fn pressure_pair(el: u32, a: u32, c: u32) {
-    var acc: array<REAL, 6>;
+    // up = (M) rows u_i, column p: −τ(p, div_P φ); pu = (D) row p, columns u_i.
+    var up = vec3<REAL>(0.0, 0.0, 0.0);
+    var pu = vec3<REAL>(0.0, 0.0, 0.0);
     let tau = params.tau;
     for (var q = 0u; q < NQ; q++) {
         let rec = (el * NQ + q) * GEO_STRIDE;
         let psi = tables[TAB_PRESSURE + q * NP + c] * geometry[rec + GEO_DA];
         let ga = geo3(rec + GEO_GRADS + 3u * a);
-        for (var i = 0u; i < 3u; i++) {
-            acc[i] -= tau * psi * ga[i];
-            acc[3u + i] += psi * ga[i];
-        }
+        up -= tau * psi * ga;
+        pu += psi * ga;
     }
+    // Offsets from the layout table (fds_gpu::assembly::layout::PRESSURE_TABLE).
     let out = el * LOCAL_ENTRIES + PAIR_BASE + (a * NP + c) * PRESSURE_ENTRIES;
-    for (var l = 0u; l < PRESSURE_ENTRIES; l++) {
-        element_matrix[out + l] = acc[l];
-    }
+    element_matrix[out + PRESSURE_UP_0] = up.x;
+    element_matrix[out + PRESSURE_UP_1] = up.y;
+    element_matrix[out + PRESSURE_UP_2] = up.z;
+    element_matrix[out + PRESSURE_PU_0] = pu.x;
+    element_matrix[out + PRESSURE_PU_1] = pu.y;
+    element_matrix[out + PRESSURE_PU_2] = pu.z;
 }
 
 fn node_loads(el: u32, a: u32) {
-    var r: array<REAL, 7>;
-    var rl: array<REAL, 7>;
+    var r: array<REAL, FIELDS>;
+    var rl: array<REAL, FIELDS>;
     let tau = params.tau;
     var degenerate = 0u;
     for (var q = 0u; q < NQ; q++) {
@@ -138,11 +143,11 @@ fn node_loads(el: u32, a: u32) {
         let nu = geo3(rec + GEO_NORMAL);
         let ga = geo3(rec + GEO_GRADS + 3u * a);
         for (var i = 0u; i < 3u; i++) {
-            r[i] += pa * uq[i];
-            rl[i] -= tau * pa * nu[i];
+            r[FIELD_U + i] += pa * uq[i];
+            rl[FIELD_U + i] -= tau * pa * nu[i];
             // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i) = −(∇_S φ_a)_i on the discrete surface.
             // Rate form of BGN: + (1/D) ((u^n·ν) ν_i, Z_i).
-            r[4u + i] += params.mesh_drag * pa * dot3(uq, nu) * nu[i] - ga[i] * da;
+            r[FIELD_Y + i] += params.mesh_drag * pa * dot3(uq, nu) * nu[i] - ga[i] * da;
         }
     }
     let out = el * LOCAL_DOFS + FIELDS * a;

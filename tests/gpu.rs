@@ -5,11 +5,12 @@
 //! (`apt install mesa-vulkan-drivers libvulkan1`). Without one they fail when `CI=true`,
 //! and otherwise print a warning and return. `FDS_GPU_ADAPTER` picks an adapter by name.
 
+use fds_gpu::assembly::element_loop::{CpuElementLoop, ElementLoop};
 use fds_gpu::assembly::step::{KernelParams, StepLayout};
 use fds_gpu::fe::geometry::{ReferenceElement, Vec3};
 use fds_gpu::gpu::layout::{self, geo};
 use fds_gpu::gpu::shaders::{self, ElementSizes, Kernel};
-use fds_gpu::gpu::{CpuTwinAssembler, GpuAssembler, GpuContext, GpuError, Precision};
+use fds_gpu::gpu::{GpuAssembler, GpuContext, GpuError, Precision};
 use fds_gpu::mesh::builtin::{icosphere, ExactSurface};
 use fds_gpu::mesh::Surface;
 
@@ -165,6 +166,33 @@ fn layout_constants_match_wgsl() {
                 c("ELEMENT_WORKGROUP_SIZE"),
                 layout::ELEMENT_WORKGROUP_SIZE as usize
             );
+            // Every local entry where the table puts it (the kernel writes by these names).
+            use fds_gpu::assembly::layout::{PAIR_TABLE, PRESSURE_TABLE};
+            for (l, e) in PAIR_TABLE.iter().enumerate() {
+                assert_eq!(c(&e.wgsl_name()), l, "{e:?}");
+            }
+            for (l, e) in PRESSURE_TABLE.iter().enumerate() {
+                assert_eq!(c(&e.wgsl_name()), l, "{e:?}");
+            }
+        }
+    }
+}
+
+/// The hand-written shader files declare no layout constant: every one comes from the
+/// generated prelude, so an offset cannot be retyped (and drift) in WGSL.
+#[test]
+fn shader_files_declare_no_layout_constant() {
+    for (name, src) in [
+        ("common.wgsl", shaders::COMMON_WGSL),
+        ("geometry.wgsl", shaders::GEOMETRY_WGSL),
+        ("element_step.wgsl", shaders::ELEMENT_STEP_WGSL),
+    ] {
+        for (i, line) in src.lines().enumerate() {
+            assert!(
+                !line.trim_start().starts_with("const "),
+                "{name}:{}: {line}",
+                i + 1
+            );
         }
     }
 }
@@ -206,12 +234,7 @@ fn rel_frobenius(gpu: &[f64], cpu: &[f64]) -> f64 {
 }
 
 /// Largest per-element relative Frobenius difference of (matrix, rhs, rhs_λ).
-fn max_element_errors(
-    gpu: &GpuAssembler,
-    cpu: &CpuTwinAssembler,
-    lm: usize,
-    ld: usize,
-) -> [f64; 3] {
+fn max_element_errors(gpu: &GpuAssembler, cpu: &CpuElementLoop, lm: usize, ld: usize) -> [f64; 3] {
     let mut worst = [0.0f64; 3];
     let pairs: [(&[f64], &[f64], usize); 3] = [
         (gpu.element_matrix(), cpu.element_matrix(), lm),
@@ -241,8 +264,8 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
         mesh_drag: 0.1,
     };
     let (u, v) = fields(surface, params.tau);
-    let mut cpu = CpuTwinAssembler::new(&re, &surface.velocity.cells);
-    cpu.assemble(&surface.nodes, &u, &v, params).unwrap();
+    let mut cpu = CpuElementLoop::new(&re, &surface.velocity.cells);
+    cpu.evaluate(&surface.nodes, &u, &v, params).unwrap();
     for precision in precisions(ctx) {
         let mut gpu = GpuAssembler::with_chunk_limit(
             ctx,
@@ -356,7 +379,7 @@ fn unknown_adapter_is_an_error_listing_the_adapters() {
 /// A^n, r^n and b_λ.
 #[test]
 fn gpu_element_arrays_scatter_to_the_stepper_system() {
-    use fds_gpu::gpu::relative_velocity;
+    use fds_gpu::assembly::element_loop::relative_velocity;
     use fds_gpu::scheme::step::{State, StepParams, Stepper};
     let Some(ctx) = context() else { return };
     let s = Surface::new("p", icosphere(2), 2, Some(ExactSurface::PerturbedSphere));

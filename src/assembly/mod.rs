@@ -4,6 +4,8 @@
 //! Local element kernels know nothing about global numbering; the global assembler knows
 //! nothing about physics (the fenris convention of DESIGN.md).
 
+pub mod element_loop;
+pub mod layout;
 pub mod pattern;
 pub mod scalar;
 pub mod step;

@@ -1,60 +1,14 @@
-//! The time-step element kernel of SPEC §5 (CPU twin of `shaders/element_step.wgsl`) and
-//! the fixed block layout of its local entries.
-//!
-//! Unknowns are interleaved by P_k node: (u₀, u₁, u₂, H, Y₀, Y₁, Y₂) at 7g … 7g+6, then one
-//! pressure unknown per P_{k−1} node. Interleaving keeps every node's unknowns adjacent, so
-//! the column ordering of the LU sees the node graph (the surface mesh) directly.
-//!
-//! Local entries, per node pair (a = test, b = trial), 24 in this order:
-//!   0..12  rows u_i (i = 0..2), columns [u₀, u₁, u₂, H]         (M)
-//!   12..18 row H, columns [u₀, u₁, u₂, Y₀, Y₁, Y₂]               (N)
-//!   18..24 rows Y_i, columns [H, Y_i]                             (K)
-//! then per (velocity node a, pressure node c), 6 entries: (u_i a, p c) for i = 0..2 (M),
-//! and (p c, u_i a) for i = 0..2 (D).
+//! The time-step element kernel of method §5 (CPU twin of `shaders/element_step.wgsl`) and
+//! the per-element layout of its local entries (the entry order itself is the table in
+//! [`super::layout`]).
 
 use super::pattern::Pattern;
 use super::scalar::DegenerateElement;
 use crate::fe::geometry::{dot, point_geometry, ReferenceElement, Vec3};
 use crate::mesh::Surface;
 
-/// Unknowns per P_k node.
-pub const FIELDS: usize = 7;
-/// Local entries per node pair.
-pub const PAIR_ENTRIES: usize = 24;
-/// Local entries per (velocity node, pressure node) pair.
-pub const PRESSURE_ENTRIES: usize = 6;
-
-/// Field offsets within a node's unknowns.
-pub mod field {
-    /// Velocity component i is at `U + i`.
-    pub const U: usize = 0;
-    /// Mean curvature.
-    pub const H: usize = 3;
-    /// Mesh update component i is at `Y + i`.
-    pub const Y: usize = 4;
-}
-
-/// The (row field, column field) of each of the 24 pair entries.
-pub fn pair_fields() -> [(usize, usize); PAIR_ENTRIES] {
-    let mut out = [(0, 0); PAIR_ENTRIES];
-    let mut n = 0;
-    for i in 0..3 {
-        for c in [0, 1, 2, field::H] {
-            out[n] = (field::U + i, c);
-            n += 1;
-        }
-    }
-    for c in [0, 1, 2, 4, 5, 6] {
-        out[n] = (field::H, c);
-        n += 1;
-    }
-    for i in 0..3 {
-        out[n] = (field::Y + i, field::H);
-        out[n + 1] = (field::Y + i, field::Y + i);
-        n += 2;
-    }
-    out
-}
+pub use super::layout::{field, pair_fields, FIELDS, PAIR_ENTRIES, PRESSURE_ENTRIES};
+use super::layout::{pair, pressure, PressureEntry, PAIR_TABLE, PRESSURE_TABLE};
 
 /// The per-element layout of local entries.
 #[derive(Clone, Debug)]
@@ -93,21 +47,18 @@ impl StepLayout {
     pub fn entry(&self, l: usize) -> (usize, usize) {
         let pairs = self.nl * self.nl * PAIR_ENTRIES;
         if l < pairs {
-            let pf = pair_fields();
             let pair = l / PAIR_ENTRIES;
             let (a, b) = (pair / self.nl, pair % self.nl);
-            let (fr, fc) = pf[l % PAIR_ENTRIES];
+            let (fr, fc) = PAIR_TABLE[l % PAIR_ENTRIES].fields();
             (FIELDS * a + fr, FIELDS * b + fc)
         } else {
             let m = l - pairs;
             let pair = m / PRESSURE_ENTRIES;
             let (a, c) = (pair / self.np, pair % self.np);
-            let i = m % PRESSURE_ENTRIES;
             let p = FIELDS * self.nl + c;
-            if i < 3 {
-                (FIELDS * a + i, p)
-            } else {
-                (p, FIELDS * a + (i - 3))
+            match PRESSURE_TABLE[m % PRESSURE_ENTRIES] {
+                PressureEntry::Up(i) => (FIELDS * a + field::U + i, p),
+                PressureEntry::Pu(i) => (p, FIELDS * a + field::U + i),
             }
         }
     }
@@ -225,24 +176,24 @@ pub fn step_element(
                         if i == j {
                             val += m + tau * conv;
                         }
-                        e[i * 4 + j] += val;
+                        e[pair::UU[i][j]] += val;
                     }
                     // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
-                    e[i * 4 + 3] -= bend * (nu[i] * s - pa * bg[b][i] - g.beta * m * nu[i]);
+                    e[pair::UH[i]] -= bend * (nu[i] * s - pa * bg[b][i] - g.beta * m * nu[i]);
                     // (N): (Y·ν, h) − τ(u·ν, h).
-                    e[12 + i] -= tau * m * nu[i];
-                    e[15 + i] += m * nu[i];
+                    e[pair::HU[i]] -= tau * m * nu[i];
+                    e[pair::HY[i]] += m * nu[i];
                     // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (1/(Dτ)) (Y_i, Z_i)].
-                    e[18 + 2 * i] += m * nu[i];
-                    e[19 + 2 * i] += s + drag * m;
+                    e[pair::YH[i]] += m * nu[i];
+                    e[pair::YY[i]] += s + drag * m;
                 }
             }
             for c in 0..np {
                 let psi = re.pressure_values[q][c] * da;
                 let e = &mut out.matrix[pbase + (a * np + c) * PRESSURE_ENTRIES..];
                 for i in 0..3 {
-                    e[i] -= tau * psi * ga[i];
-                    e[3 + i] += psi * ga[i];
+                    e[pressure::UP[i]] -= tau * psi * ga[i];
+                    e[pressure::PU[i]] += psi * ga[i];
                 }
             }
             for i in 0..3 {

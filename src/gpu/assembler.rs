@@ -120,18 +120,7 @@ fn read_reals(bytes: &[u8], precision: Precision, out: &mut [f64]) {
     }
 }
 
-/// v^n = u^n − Y^n/τ at every node, formed exactly as `Stepper::assemble` forms it for the
-/// CPU twin (so both paths see bit-identical inputs); `out` is resized and reused.
-pub fn relative_velocity(u: &[Vec3], y: &[Vec3], tau: f64, out: &mut Vec<Vec3>) {
-    out.clear();
-    out.extend(u.iter().zip(y).map(|(ug, yg)| {
-        [
-            ug[0] - yg[0] / tau,
-            ug[1] - yg[1] / tau,
-            ug[2] - yg[2] / tau,
-        ]
-    }));
-}
+pub use crate::assembly::element_loop::relative_velocity;
 
 fn binding(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
     wgpu::BindGroupEntry {
@@ -708,4 +697,42 @@ fn lock_slot(
     slot: &MapSlot,
 ) -> std::sync::MutexGuard<'_, Option<Result<(), wgpu::BufferAsyncError>>> {
     slot.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The GPU implementation of the element loop (the CPU one is
+/// `assembly::element_loop::CpuElementLoop`).
+impl crate::assembly::element_loop::ElementLoop for GpuAssembler {
+    fn evaluate(
+        &mut self,
+        nodes: &[Vec3],
+        u: &[Vec3],
+        v: &[Vec3],
+        params: KernelParams,
+    ) -> Result<(), crate::assembly::element_loop::ElementLoopError> {
+        use crate::assembly::element_loop::ElementLoopError;
+        self.assemble(nodes, u, v, params).map_err(|e| match e {
+            GpuError::Degenerate(d) => ElementLoopError::Degenerate(d),
+            other => ElementLoopError::Gpu(other.to_string()),
+        })
+    }
+
+    fn element_matrix(&self) -> &[f64] {
+        GpuAssembler::element_matrix(self)
+    }
+
+    fn element_rhs(&self) -> &[f64] {
+        GpuAssembler::element_rhs(self)
+    }
+
+    fn element_rhs_lambda(&self) -> &[f64] {
+        GpuAssembler::element_rhs_lambda(self)
+    }
+
+    fn gpu_info(&self) -> Option<(String, &'static str)> {
+        Some((self.adapter_name().to_string(), self.precision().name()))
+    }
+
+    fn gpu_phase_seconds(&self) -> Option<[f64; 3]> {
+        Some(self.phase_seconds())
+    }
 }

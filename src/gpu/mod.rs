@@ -10,18 +10,10 @@
 //! - [`shaders`]: how one WGSL source becomes an f64 or an f32 kernel, naga validation.
 //! - [`layout`]: host mirrors of the structs and layouts the kernels share.
 //!
-//! - [`CpuTwinAssembler`]: the CPU twin behind the same call shape (reference for tests
-//!   and benchmarks).
-//!
-//! Per step, from `Stepper::assemble` (the element arrays then go through the existing
-//! `pattern.scatter` and `dofs` exactly as the CPU ones do):
-//!
-//! ```text
-//! relative_velocity(&state.u, &state.y, tau, &mut v);        // reused Vec
-//! gpu.assemble(&surface.nodes, &state.u, &v, kernel_params)?;
-//! pattern.scatter(gpu.element_matrix(), &mut values);
-//! // rhs[dofs[i]] += gpu.element_rhs()[i]; rhs[n + dofs[i]] += gpu.element_rhs_lambda()[i]
-//! ```
+//! `GpuAssembler` is the GPU implementation of `assembly::element_loop::ElementLoop`; the
+//! CPU implementation (`CpuElementLoop`) is its reference in the tests and its fallback.
+//! `Stepper::assemble` forms v^n once (`relative_velocity`), calls the loop, and sends the
+//! element arrays through the one scatter map, whichever implementation wrote them.
 //!
 //! Precision: one WGSL source per kernel, compiled with a generated prelude
 //! `alias REAL = f64;` (or `f32`) plus the element sizes; see [`shaders`]. On lavapipe the
@@ -41,13 +33,11 @@
 
 pub mod assembler;
 pub mod context;
-pub mod cpu_twin;
 pub mod layout;
 pub mod shaders;
 
 pub use assembler::{relative_velocity, GpuAssembler};
 pub use context::{AdapterSummary, GpuContext};
-pub use cpu_twin::CpuTwinAssembler;
 
 use crate::assembly::scalar::DegenerateElement;
 

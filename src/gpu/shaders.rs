@@ -92,7 +92,9 @@ impl ElementSizes {
     }
 }
 
-/// The generated prelude for a precision and element.
+/// The generated prelude for a precision and element: `REAL`, the element sizes and every
+/// layout constant (generated from `gpu::layout` and `assembly::layout`, so no offset is
+/// typed twice).
 pub fn prelude(precision: Precision, sizes: ElementSizes) -> String {
     let (ty, max) = match precision {
         Precision::F64 => ("f64", "1.7976931348623157e308"),
@@ -110,7 +112,8 @@ pub fn prelude(precision: Precision, sizes: ElementSizes) -> String {
         nl = sizes.nl,
         np = sizes.np,
         nq = sizes.nq,
-    )
+    ) + &super::layout::wgsl_constants(sizes)
+        + &crate::assembly::layout::wgsl_constants()
 }
 
 /// A composed kernel source, with where each part starts (for error messages).

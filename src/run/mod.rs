@@ -116,7 +116,7 @@ fn choose_backend(
                 ctx.adapter(),
                 precision.name()
             ));
-            stepper.use_gpu(asm);
+            stepper.use_element_loop(Box::new(asm));
             Ok("gpu".into())
         }
     }

@@ -1,9 +1,12 @@
 //! One semi-implicit Euler step n → n+1 of SPEC §5, with the volume multiplier λ from one
 //! factorization and two right-hand sides.
 
+use crate::assembly::element_loop::{
+    relative_velocity, CpuElementLoop, ElementLoop, ElementLoopError,
+};
 use crate::assembly::pattern::Pattern;
 use crate::assembly::scalar::DegenerateElement;
-use crate::assembly::step::{field, step_element, ElementOutput, KernelParams, StepLayout, FIELDS};
+use crate::assembly::step::{field, KernelParams, StepLayout, FIELDS};
 use crate::fe::geometry::{ReferenceElement, Vec3};
 use crate::mesh::Surface;
 use crate::solve::{ReuseStats, ReusingSolver, SolveError, SolverConfig};
@@ -85,6 +88,15 @@ pub enum StepError {
     Gpu(String),
 }
 
+impl From<ElementLoopError> for StepError {
+    fn from(e: ElementLoopError) -> Self {
+        match e {
+            ElementLoopError::Degenerate(d) => StepError::Degenerate(d),
+            ElementLoopError::Gpu(m) => StepError::Gpu(m),
+        }
+    }
+}
+
 /// Scatters element matrices and loads through the fixed map (shared by both backends).
 fn scatter_all(
     pattern: &Pattern,
@@ -116,18 +128,16 @@ pub struct Stepper {
     /// Local → global unknowns, `layout.local_dofs()` per element.
     pub dofs: Vec<u32>,
     solver: ReusingSolver,
-    elem_mat: Vec<f64>,
-    elem_rhs: Vec<f64>,
-    elem_rhs_l: Vec<f64>,
+    /// The element loop: the CPU implementation, or the GPU kernels (`use_element_loop`).
+    elements: Box<dyn ElementLoop>,
+    /// v^n = u^n − Y^n/τ at the nodes (reused).
+    v: Vec<Vec3>,
     /// Matrix values on the pattern (the last assembled A^n).
     pub values: Vec<f64>,
     /// Right-hand sides, column major (r, b_λ).
     pub rhs: Vec<f64>,
     /// Step parameters.
     pub params: StepParams,
-    /// GPU element kernels, when the GPU backend is on.
-    gpu: Option<crate::gpu::GpuAssembler>,
-    gpu_v: Vec<Vec3>,
     last_scatter_s: f64,
 }
 
@@ -156,11 +166,9 @@ impl Stepper {
             }
         }
         let solver = ReusingSolver::new(pattern.symbolic(), solver)?;
-        let ne = surface.n_cells();
         Ok(Self {
-            elem_mat: vec![0.0; ne * layout.len()],
-            elem_rhs: vec![0.0; ne * ld],
-            elem_rhs_l: vec![0.0; ne * ld],
+            elements: Box::new(CpuElementLoop::new(&re, &surface.velocity.cells)),
+            v: Vec::new(),
             values: vec![0.0; pattern.nnz()],
             rhs: vec![0.0; 2 * pattern.n],
             re,
@@ -169,8 +177,6 @@ impl Stepper {
             dofs,
             solver,
             params,
-            gpu: None,
-            gpu_v: Vec::new(),
             last_scatter_s: 0.0,
         })
     }
@@ -200,16 +206,15 @@ impl Stepper {
         Ok(())
     }
 
-    /// Switches element assembly to the GPU kernels (same layout, same scatter).
-    pub fn use_gpu(&mut self, gpu: crate::gpu::GpuAssembler) {
-        self.gpu = Some(gpu);
+    /// Switches element assembly to another implementation of the element loop (the GPU
+    /// kernels): same layout, same scatter.
+    pub fn use_element_loop(&mut self, elements: Box<dyn ElementLoop>) {
+        self.elements = elements;
     }
 
-    /// The GPU assembler's adapter and precision, if the GPU backend is on.
+    /// The GPU element loop's adapter and precision, if the GPU backend is on.
     pub fn gpu_info(&self) -> Option<(String, &'static str)> {
-        self.gpu
-            .as_ref()
-            .map(|g| (g.adapter_name().to_string(), g.precision().name()))
+        self.elements.gpu_info()
     }
 
     /// The linear solver (its backend, counters and reuse options).
@@ -222,7 +227,7 @@ impl Stepper {
         self.solver.stats()
     }
 
-    /// Assembles A^n, r^n and b_λ on the current surface (CPU twin, rayon over elements).
+    /// Assembles A^n, r^n and b_λ on the current surface through the element loop.
     pub fn assemble(&mut self, surface: &Surface, state: &State) -> Result<(), StepError> {
         let p = self.params;
         let convection = state
@@ -237,91 +242,22 @@ impl Stepper {
             convection,
             mesh_drag: p.mesh_diffusivity.map_or(0.0, f64::recip),
         };
-        let (lm, ld) = (self.layout.len(), self.layout.local_dofs());
-        let re = &self.re;
-        let layout = &self.layout;
+        // The mesh velocity is Y^n over the τ of the step that produced it.
         let tau = if state.prev_tau > 0.0 {
             state.prev_tau
         } else {
             p.tau
         };
-        if let Some(gpu) = self.gpu.as_mut() {
-            // GPU path: upload X^n, u^n, v^n; the kernels write the same local-entry layout.
-            self.gpu_v.clear();
-            self.gpu_v
-                .extend(state.u.iter().zip(&state.y).map(|(ug, yg)| {
-                    [
-                        ug[0] - yg[0] / tau,
-                        ug[1] - yg[1] / tau,
-                        ug[2] - yg[2] / tau,
-                    ]
-                }));
-            gpu.assemble(&surface.nodes, &state.u, &self.gpu_v, kp)
-                .map_err(|e| match e {
-                    crate::gpu::GpuError::Degenerate(d) => StepError::Degenerate(d),
-                    other => StepError::Gpu(other.to_string()),
-                })?;
-            let (m, r, rl) = (
-                gpu.element_matrix(),
-                gpu.element_rhs(),
-                gpu.element_rhs_lambda(),
-            );
-            scatter_all(
-                &self.pattern,
-                &self.dofs,
-                m,
-                r,
-                rl,
-                &mut self.values,
-                &mut self.rhs,
-            );
-            return Ok(());
-        }
-        self.elem_mat
-            .par_chunks_mut(lm)
-            .zip(self.elem_rhs.par_chunks_mut(ld))
-            .zip(self.elem_rhs_l.par_chunks_mut(ld))
-            .enumerate()
-            .try_for_each_init(
-                || (Vec::new(), Vec::new(), Vec::new()),
-                |(nodes, u, v), (e, ((m, r), rl))| {
-                    let cell = surface.velocity.cell(e);
-                    nodes.clear();
-                    u.clear();
-                    v.clear();
-                    for &g in cell {
-                        nodes.push(surface.nodes[g]);
-                        let (ug, yg) = (state.u[g], state.y[g]);
-                        u.push(ug);
-                        v.push([
-                            ug[0] - yg[0] / tau,
-                            ug[1] - yg[1] / tau,
-                            ug[2] - yg[2] / tau,
-                        ]);
-                    }
-                    step_element(
-                        re,
-                        layout,
-                        &kp,
-                        e,
-                        nodes,
-                        u,
-                        v,
-                        ElementOutput {
-                            matrix: m,
-                            rhs: r,
-                            rhs_lambda: rl,
-                        },
-                    )
-                },
-            )?;
+        relative_velocity(&state.u, &state.y, tau, &mut self.v);
+        self.elements
+            .evaluate(&surface.nodes, &state.u, &self.v, kp)?;
         let t = Instant::now();
         scatter_all(
             &self.pattern,
             &self.dofs,
-            &self.elem_mat,
-            &self.elem_rhs,
-            &self.elem_rhs_l,
+            self.elements.element_matrix(),
+            self.elements.element_rhs(),
+            self.elements.element_rhs_lambda(),
             &mut self.values,
             &mut self.rhs,
         );
@@ -336,7 +272,7 @@ impl Stepper {
 
     /// The GPU phases of the last assembly (upload, kernels, readback), if on the GPU.
     pub fn gpu_phase_seconds(&self) -> Option<[f64; 3]> {
-        self.gpu.as_ref().map(|g| g.phase_seconds())
+        self.elements.gpu_phase_seconds()
     }
 
     /// Takes one step: assemble, factor, solve with (r, b_λ), fix λ, move the mesh.

@@ -7,7 +7,9 @@ use super::TriMesh;
 use crate::fe::geometry::{norm, Vec3};
 
 /// Where the higher-order nodes of a mesh without a known exact surface are placed.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum Lifting {
     /// On the flat triangles (SPEC §2 default): all curvature sits in the kinks.

@@ -7,71 +7,163 @@ use crate::scene::{Scene, SCENE_NAMES};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Configuration as given (file and/or CLI): everything optional.
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+/// Element assembly backend (`--backend`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum BackendChoice {
+    /// A real GPU if one exists, else the CPU element loop (a software adapter such as
+    /// lavapipe is slower than the CPU loop).
+    #[default]
+    Auto,
+    /// The WGSL kernels on the chosen adapter (an error if there is none).
+    Gpu,
+    /// The CPU element loop.
+    Cpu,
+}
+
+/// Precision of the GPU kernels (`--precision`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PrecisionChoice {
+    /// f64 where the adapter offers it, else f32 with a notice.
+    #[default]
+    Auto,
+    /// f64 kernels.
+    F64,
+    /// f32 kernels (element matrices to ~1e−6 relative).
+    F32,
+}
+
+/// `on`/`off` (also `true`/`false`) for a CLI switch with a value.
+fn on_off(s: &str) -> Result<bool, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "on" | "true" | "yes" | "1" => Ok(true),
+        "off" | "false" | "no" | "0" => Ok(false),
+        _ => Err(format!("expected on or off, got {s:?}")),
+    }
+}
+
+/// `--no-X` flags: present means X = false.
+fn negated(s: &str) -> Result<bool, String> {
+    on_off(s).map(|v| !v)
+}
+
+fn solver_kind(s: &str) -> Result<crate::solve::SolverKind, String> {
+    s.parse().map_err(|e: crate::solve::SolveError| e.to_string())
+}
+
+/// The options of a run as given: every one is a `run` flag (clap) and a key of the TOML
+/// config file (serde, kebab-case), declared once here with its doc and default. Unset
+/// options take the scene's or the documented default in [`RunOptions::resolve`]; CLI flags
+/// override the file ([`RunOptions::merged`]).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, clap::Args)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
 pub struct RunOptions {
-    /// Scene name.
+    /// Scene: killing, perturbed-sphere, bunny, custom.
+    #[arg(long)]
     pub scenario: Option<String>,
-    /// Mesh file or built-in surface.
+    /// Mesh file (OFF, OBJ, PLY, STL) or built-in surface sphere:L, perturbed-sphere:L,
+    /// bunny:RES (default: the scene's).
+    #[arg(long)]
     pub mesh: Option<String>,
-    /// Order k ∈ {2, 3}.
+    /// Order k of the curved elements, 2 or 3 (default: the scene's).
+    #[arg(long)]
     pub order: Option<usize>,
-    /// Re.
+    /// Reynolds number Re (default: the scene's).
+    #[arg(long)]
     pub re: Option<f64>,
-    /// Be.
+    /// Bending capillary number Be (default: the scene's).
+    #[arg(long)]
     pub be: Option<f64>,
-    /// τ.
+    /// Time step τ (default: the scene's).
+    #[arg(long)]
     pub tau: Option<f64>,
-    /// T.
+    /// End time T (default: the scene's).
+    #[arg(long)]
     pub t_end: Option<f64>,
-    /// Number of steps (overrides T = steps·τ).
+    /// Number of steps (instead of T = steps·τ; at most 10⁹).
+    #[arg(long)]
     pub steps: Option<usize>,
-    /// Output directory.
+    /// Output directory (default runs/<scene>-<unix time>).
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Volume constraint on/off.
+    /// Volume constraint: on or off (default: the scene's).
+    #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub volume_constraint: Option<bool>,
-    /// VTU frame every N steps (0: first and last only).
+    /// VTU frame every N steps (0: first and last only; default steps/20).
+    #[arg(long)]
     pub output_every: Option<usize>,
-    /// Checkpoint every N steps (0: only at the end / on interruption).
+    /// Checkpoint every N steps (0: only at the end and on interruption; default steps/10).
+    #[arg(long)]
     pub checkpoint_every: Option<usize>,
     /// No progress output.
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = on_off)]
     pub quiet: Option<bool>,
-    /// Stop if ΔA exceeds this.
+    /// Stability guard: stop if ΔA exceeds this (default 0.2).
+    #[arg(long)]
     pub max_d_area: Option<f64>,
-    /// Stop if ΔV exceeds this.
+    /// Stability guard: stop if ΔV exceeds this (default 0.5).
+    #[arg(long)]
     pub max_d_volume: Option<f64>,
-    /// Stop if q_S exceeds this.
+    /// Stability guard: stop if q_S exceeds this (default 100).
+    #[arg(long)]
     pub max_q_s: Option<f64>,
-    /// Stop if E_total grows by more than this fraction in one step (plus round-off).
+    /// Stability guard: stop if E_total grows by more than this fraction in one step, plus
+    /// round-off (default 0.05).
+    #[arg(long)]
     pub max_energy_growth: Option<f64>,
-    /// Write VTU frames (default on).
+    /// VTU frames on or off (default on; the flag `--no-vtu` turns them off).
+    #[arg(long = "no-vtu", num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = negated)]
     pub vtu: Option<bool>,
-    /// Placement of the higher-order nodes of file meshes: flat or smooth (PN triangles).
+    /// Higher-order nodes of file meshes: on the flat triangles or on smooth PN triangles
+    /// (default: the scene's).
+    #[arg(long, value_enum)]
     pub lift: Option<Lifting>,
-    /// BGN redistribution sweeps of the initial mesh before step 0 (0: none).
+    /// BGN redistribution sweeps of the initial mesh (re-projected onto built-in exact
+    /// surfaces) before step 0 (default 0).
+    #[arg(long)]
     pub redistribute: Option<usize>,
-    /// Keep the redistributed nodes where the sweeps put them (on the discrete surface, in
-    /// nearer BGN equilibrium) instead of projecting them back onto the exact surface.
+    /// Leave the redistributed nodes on the discrete surface (no projection onto the exact
+    /// one), so the run starts nearer the scheme's own BGN equilibrium.
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = on_off)]
     pub redistribute_free: Option<bool>,
-    /// Shape-relaxation pseudo-steps before step 0 (0: none).
+    /// Shape relaxation before step 0: N pseudo-steps of the scheme whose velocity is reset
+    /// to u⁰ after each, so the discrete surface sheds the mesh-scale curvature noise of its
+    /// interpolated nodes (the first-step kick of method §9) before the clock starts
+    /// (default 0).
+    #[arg(long)]
     pub relax: Option<usize>,
-    /// Rate form of the BGN redistribution with this mesh diffusivity D (unset: the paper's
-    /// (K), BGN equilibrium every step).
+    /// Rate form of the BGN redistribution: the nodes move with the normal velocity and
+    /// relax tangentially towards BGN equilibrium with mesh diffusivity D (length²/time), so
+    /// the tangential mesh motion per step is O(τ). Unset: the paper's (K), which sends the
+    /// nodes towards equilibrium by a τ-independent amount every step.
+    #[arg(long, value_name = "D")]
     pub mesh_diffusivity: Option<f64>,
-    /// Adaptive time stepping: reject steps that trip the guard, halve τ, grow it again.
+    /// Adaptive time stepping: a step that trips the stability guard is rejected and
+    /// retried with τ/2; τ grows again (×1.5, up to --tau) after 10 accepted steps.
+    #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = on_off)]
     pub adaptive: Option<bool>,
-    /// Linear solver backend (auto, mumps, faer, faer-amd, faer-metis, umfpack, umfpack-amd).
-    pub solver: Option<String>,
-    /// Reuse the last LU as a GMRES preconditioner (refactor when iterations grow).
+    /// Linear solver: auto (MUMPS where built with it, else faer), mumps, faer, faer-amd,
+    /// faer-metis, umfpack, umfpack-amd.
+    #[arg(long, value_parser = solver_kind)]
+    pub solver: Option<crate::solve::SolverKind>,
+    /// Reuse the last LU as GMRES preconditioner across steps: on or off (default off).
+    #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub reuse_lu: Option<bool>,
-    /// Element assembly backend: auto, gpu, cpu.
-    pub backend: Option<String>,
-    /// Substring of the adapter name (e.g. llvmpipe).
+    /// Element assembly: auto (a real GPU if present, else the CPU loop), gpu, cpu.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendChoice>,
+    /// GPU adapter: a substring of its name (e.g. llvmpipe for the software adapter).
+    #[arg(long)]
     pub adapter: Option<String>,
-    /// GPU kernel precision: f64, f32 (auto: f64 where available).
-    pub precision: Option<String>,
+    /// GPU kernel precision: auto (f64 where available), f64, f32.
+    #[arg(long, value_enum)]
+    pub precision: Option<PrecisionChoice>,
 }
+
+/// The most steps a run may ask for (T/τ or `--steps`): a bound against a τ typed wrong
+/// (0 would mean usize::MAX steps).
+pub const MAX_STEPS: usize = 1_000_000_000;
 
 /// Errors of the configuration.
 #[derive(Debug, thiserror::Error)]
@@ -157,21 +249,21 @@ pub struct RunConfig {
     /// Adaptive τ.
     #[serde(default)]
     pub adaptive: bool,
-    /// Solver backend name.
-    #[serde(default = "default_solver")]
-    pub solver: String,
+    /// Solver backend.
+    #[serde(default)]
+    pub solver: crate::solve::SolverKind,
     /// LU reuse with GMRES.
     #[serde(default)]
     pub reuse_lu: bool,
     /// Assembly backend.
-    #[serde(default = "default_backend")]
-    pub backend: String,
+    #[serde(default)]
+    pub backend: BackendChoice,
     /// Adapter filter.
     #[serde(default)]
     pub adapter: Option<String>,
     /// Precision.
-    #[serde(default = "default_precision")]
-    pub precision: String,
+    #[serde(default)]
+    pub precision: PrecisionChoice,
 }
 
 impl RunConfig {
@@ -192,22 +284,6 @@ impl RunConfig {
     }
 }
 
-fn default_backend() -> String {
-    "auto".into()
-}
-
-fn default_precision() -> String {
-    "auto".into()
-}
-
-/// The default backend: `auto`, the fastest measured here that the build has (MUMPS, else
-/// faer; README, `cargo bench --bench solve`).
-pub const DEFAULT_SOLVER: &str = "auto";
-
-fn default_solver() -> String {
-    DEFAULT_SOLVER.to_string()
-}
-
 impl RunOptions {
     /// Reads a TOML config file (unknown keys are an error naming them).
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
@@ -221,42 +297,21 @@ impl RunOptions {
         })
     }
 
-    /// `self` with every field set in `over` replaced (CLI over file).
+    /// `self` with every option set in `over` replaced (CLI over file). Generic over the
+    /// fields (through their serde form), so a new option needs no line here.
     pub fn merged(self, over: RunOptions) -> RunOptions {
-        macro_rules! pick {
-            ($($f:ident),*) => { RunOptions { $($f: over.$f.or(self.$f)),* } };
+        let (Ok(serde_json::Value::Object(mut base)), Ok(serde_json::Value::Object(top))) =
+            (serde_json::to_value(&self), serde_json::to_value(&over))
+        else {
+            unreachable!("RunOptions serializes to a JSON object")
+        };
+        for (key, value) in top {
+            if !value.is_null() {
+                base.insert(key, value);
+            }
         }
-        pick!(
-            scenario,
-            mesh,
-            order,
-            re,
-            be,
-            tau,
-            t_end,
-            steps,
-            out,
-            volume_constraint,
-            output_every,
-            checkpoint_every,
-            quiet,
-            max_d_area,
-            max_d_volume,
-            max_q_s,
-            max_energy_growth,
-            vtu,
-            lift,
-            redistribute,
-            redistribute_free,
-            relax,
-            mesh_diffusivity,
-            adaptive,
-            solver,
-            reuse_lu,
-            backend,
-            adapter,
-            precision
-        )
+        serde_json::from_value(serde_json::Value::Object(base))
+            .expect("a merge of two valid RunOptions is valid")
     }
 
     /// Resolves defaults from the scene and validates every value.
@@ -305,11 +360,18 @@ impl RunOptions {
                     why: "must be at least 1".into(),
                 })
             }
+            Some(n) if n > MAX_STEPS => {
+                return Err(ConfigError::Invalid {
+                    name: "steps",
+                    value: n.to_string(),
+                    why: format!("more than {MAX_STEPS} steps"),
+                })
+            }
             Some(n) => (n, n as f64 * tau),
             None => {
                 let t = positive("t-end", self.t_end.unwrap_or(d.t_end))?;
                 let n = (t / tau).round().max(1.0);
-                if n > 1e9 {
+                if n > MAX_STEPS as f64 {
                     return Err(ConfigError::Invalid {
                         name: "t-end",
                         value: t.to_string(),
@@ -359,19 +421,13 @@ impl RunOptions {
                 .transpose()?,
             adaptive: self.adaptive.unwrap_or(false),
             solver: {
-                // `auto` is resolved here, so config.toml and summary.json name the backend.
-                let name = self.solver.clone().unwrap_or_else(default_solver);
-                let kind =
-                    name.parse::<crate::solve::SolverKind>()
-                        .map_err(|e| ConfigError::Invalid {
-                            name: "solver",
-                            value: name.clone(),
-                            why: e.to_string(),
-                        })?;
+                // `auto` was resolved when parsed, so config.toml and summary.json name the
+                // backend.
+                let kind = self.solver.unwrap_or_default();
                 if !kind.is_available() {
                     return Err(ConfigError::Invalid {
                         name: "solver",
-                        value: name.clone(),
+                        value: kind.to_string(),
                         why: format!(
                             "this build does not include it (cargo feature '{}'{})",
                             kind.feature().unwrap_or("?"),
@@ -383,32 +439,12 @@ impl RunOptions {
                         ),
                     });
                 }
-                kind.to_string()
+                kind
             },
             reuse_lu: self.reuse_lu.unwrap_or(false),
-            backend: {
-                let b = self.backend.clone().unwrap_or_else(default_backend);
-                if !["auto", "gpu", "cpu"].contains(&b.as_str()) {
-                    return Err(ConfigError::Invalid {
-                        name: "backend",
-                        value: b,
-                        why: "must be auto, gpu or cpu".into(),
-                    });
-                }
-                b
-            },
+            backend: self.backend.unwrap_or_default(),
             adapter: self.adapter.clone(),
-            precision: {
-                let p = self.precision.clone().unwrap_or_else(default_precision);
-                if !["auto", "f64", "f32"].contains(&p.as_str()) {
-                    return Err(ConfigError::Invalid {
-                        name: "precision",
-                        value: p,
-                        why: "must be f64 or f32".into(),
-                    });
-                }
-                p
-            },
+            precision: self.precision.unwrap_or_default(),
         })
     }
 }

@@ -11,7 +11,7 @@ use crate::mesh::{LoadError, Surface};
 use crate::scheme::curvature::{bgn_mean_curvature, CurvatureError};
 use crate::scheme::step::{divergence_error, StepError};
 use crate::scheme::{diagnostics, Diagnostics, State, StepReport, Stepper};
-pub use config::{ConfigError, RunConfig, RunOptions};
+pub use config::{BackendChoice, ConfigError, PrecisionChoice, RunConfig, RunOptions};
 use output::{CsvWriter, Frames};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -72,20 +72,23 @@ fn choose_backend(
 ) -> Result<String, RunError> {
     use crate::gpu::{GpuAssembler, GpuContext, Precision};
     let gpu_err = |e: crate::gpu::GpuError| RunError::Gpu(e.to_string());
-    let want_f64 = config.precision != "f32";
+    use config::{BackendChoice, PrecisionChoice};
+    let want_f64 = config.precision != PrecisionChoice::F32;
     let open = |want: bool| GpuContext::new(config.adapter.as_deref(), want);
-    match config.backend.as_str() {
-        "cpu" => Ok("cpu".into()),
+    match config.backend {
+        BackendChoice::Cpu => Ok("cpu".into()),
         mode => {
             let ctx = match open(want_f64) {
                 Ok(c) => c,
-                Err(e) if mode == "auto" => {
+                Err(e) if mode == BackendChoice::Auto => {
                     notices.push(format!(
                         "no usable GPU adapter ({e}); assembling on the CPU twin"
                     ));
                     return Ok("cpu".into());
                 }
-                Err(crate::gpu::GpuError::NoF64 { adapter }) if config.precision == "auto" => {
+                Err(crate::gpu::GpuError::NoF64 { adapter })
+                    if config.precision == PrecisionChoice::Auto =>
+                {
                     notices.push(format!(
                         "adapter {adapter} has no f64: using f32 element kernels (element matrices to ~1e-6 relative, above a k = 3 study's errors)"
                     ));
@@ -93,7 +96,7 @@ fn choose_backend(
                 }
                 Err(e) => return Err(gpu_err(e)),
             };
-            if mode == "auto" && ctx.adapter().device_type == "Cpu" {
+            if mode == BackendChoice::Auto && ctx.adapter().device_type == "Cpu" {
                 notices.push(format!(
                     "only a software adapter ({}) found: assembling on the CPU twin, which is faster here (use --backend gpu to force it)",
                     ctx.adapter_name()
@@ -124,12 +127,8 @@ fn choose_backend(
 
 /// The solver configuration of a resolved run configuration.
 pub fn solver_config(config: &RunConfig) -> Result<crate::solve::SolverConfig, RunError> {
-    let kind = config
-        .solver
-        .parse::<crate::solve::SolverKind>()
-        .map_err(StepError::Solve)?;
     Ok(crate::solve::SolverConfig {
-        kind,
+        kind: config.solver,
         reuse: config.reuse_lu.then(crate::solve::ReuseOptions::default),
         pivot_threshold: None,
     })

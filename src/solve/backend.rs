@@ -129,6 +129,21 @@ impl FromStr for SolverKind {
     }
 }
 
+/// Written as its name (`mumps`, `faer`, …) in config files and summaries.
+impl serde::Serialize for SolverKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// Read from a name as [`FromStr`] takes it (`auto` resolves to [`SolverKind::preferred`]).
+impl<'de> serde::Deserialize<'de> for SolverKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// What a backend tells about its factorization.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FactorStats {

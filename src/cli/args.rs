@@ -1,0 +1,276 @@
+//! The command line's arguments (clap): subcommands and their flags. The options of a run
+//! are `fds_gpu::run::RunOptions`, declared once there and flattened here.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use fds_gpu::run::RunOptions;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "fds-gpu",
+    version,
+    about = "Fluid deformable surfaces: surface finite elements (Krause & Voigt) with curved P_k triangles",
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// `fds-gpu --scenario S ...` means `fds-gpu run --scenario S ...`.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run a simulation.
+    Run(Box<RunArgs>),
+    /// Continue a run from its checkpoint.
+    Resume {
+        /// Run directory.
+        dir: PathBuf,
+        /// New end time.
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Print facts about a mesh file or built-in surface.
+    MeshInfo {
+        /// File (OFF, OBJ, PLY, STL) or sphere:L, perturbed-sphere:L, bunny:RES.
+        mesh: String,
+        /// Order k of the curved elements.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// JSON output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Convergence studies of the foundation.
+    Verify {
+        /// Which study.
+        what: VerifyKind,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// Icosphere levels A..B.
+        #[arg(long, default_value = "1..4")]
+        levels: String,
+        /// JSON output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Parameter and refinement studies.
+    Study {
+        #[command(subcommand)]
+        what: StudyKind,
+    },
+    /// Write the standard plots of a run directory.
+    Plot {
+        /// Run directory.
+        dir: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum StudyKind {
+    /// Refinement over icosphere levels (τ ∼ h³ by default): convergence.csv + plots.
+    Convergence {
+        /// killing or perturbed-sphere.
+        #[arg(long)]
+        scenario: String,
+        /// Levels A..B.
+        #[arg(long, default_value = "1..3")]
+        levels: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// τ = c h³ (cubic) or τ = c (fixed).
+        #[arg(long, value_enum, default_value = "cubic")]
+        tau_scaling: Scaling,
+        /// The constant c.
+        #[arg(long, default_value_t = 0.1)]
+        tau_c: f64,
+        /// End time.
+        #[arg(long, default_value_t = 0.2)]
+        t_end: f64,
+        #[command(flatten)]
+        scheme: StudyScheme,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Time-step convergence at a fixed mesh against the finest τ.
+    Time(TimeArgs),
+    /// Largest stable τ per (Be, Re) over a τ/h³ grid: stability.csv + heat map.
+    Stability {
+        /// Scene.
+        #[arg(long, default_value = "perturbed-sphere")]
+        scenario: String,
+        /// Mesh.
+        #[arg(long, default_value = "perturbed-sphere:1")]
+        mesh: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// Be values.
+        #[arg(long, default_value = "0.01,0.1,1,10")]
+        be: String,
+        /// Re values.
+        #[arg(long, default_value = "0.01,1,100")]
+        re: String,
+        /// τ/h³ grid.
+        #[arg(long, default_value = "0.01,0.03,0.1,0.3,1,3")]
+        tau_over_h3: String,
+        /// Horizon.
+        #[arg(long, default_value_t = 0.5)]
+        t_end: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The paper's Table 1: ω and r₀…r₃ for (Re, Be) pairs.
+    KillingTable {
+        /// Mesh.
+        #[arg(long, default_value = "sphere:2")]
+        mesh: String,
+        /// Order k.
+        #[arg(long, default_value_t = 2)]
+        order: usize,
+        /// τ.
+        #[arg(long, default_value_t = 0.02)]
+        tau: f64,
+        /// End time.
+        #[arg(long, default_value_t = 10.0)]
+        t_end: f64,
+        /// Re:Be pairs.
+        #[arg(long, default_value = "1:2,10:2,1:0.5,1:8")]
+        pairs: String,
+        /// Output directory.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// `study time` arguments.
+#[derive(Args)]
+pub struct TimeArgs {
+    /// Scene.
+    #[arg(long)]
+    pub scenario: String,
+    /// Mesh.
+    #[arg(long)]
+    pub mesh: String,
+    /// Order k.
+    #[arg(long, default_value_t = 2)]
+    pub order: usize,
+    /// Comma-separated τ values, finest last (the reference).
+    #[arg(long, default_value = "0.02,0.01,0.005,0.0025,0.000625")]
+    pub taus: String,
+    /// End time.
+    #[arg(long, default_value_t = 0.2)]
+    pub t_end: f64,
+    #[command(flatten)]
+    pub scheme: StudyScheme,
+    /// Re (default: the scene's).
+    #[arg(long)]
+    pub re: Option<f64>,
+    /// Be (default: the scene's).
+    #[arg(long)]
+    pub be: Option<f64>,
+    /// Reuse runs in the output directory that completed with the same configuration
+    /// (their final checkpoints), e.g. to re-evaluate a finished study.
+    #[arg(long)]
+    pub reuse: bool,
+    /// Output directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl TimeArgs {
+    /// The library's study setting, with the parsed τ list.
+    pub fn study<'a>(&'a self, taus: &'a [f64]) -> fds_gpu::study::TimeStudy<'a> {
+        fds_gpu::study::TimeStudy {
+            base: RunOptions {
+                re: self.re,
+                be: self.be,
+                ..self.scheme.options()
+            },
+            reuse: self.reuse,
+            ..fds_gpu::study::TimeStudy::new(
+                &self.scenario,
+                &self.mesh,
+                self.order,
+                taus,
+                self.t_end,
+            )
+        }
+    }
+}
+
+/// The scheme options every run of a study shares (as the `run` flags of the same names).
+#[derive(Args)]
+pub struct StudyScheme {
+    /// BGN redistribution sweeps of the initial mesh (re-projected onto the exact surface).
+    #[arg(long, default_value_t = 0)]
+    pub redistribute: usize,
+    /// The sweeps leave the nodes on the discrete surface (no projection).
+    #[arg(long)]
+    pub redistribute_free: bool,
+    /// Shape-relaxation pseudo-steps before t = 0 (removes the first-step kick; they use
+    /// each run's τ).
+    #[arg(long, default_value_t = 0)]
+    pub relax: usize,
+    /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
+    #[arg(long, value_name = "D")]
+    pub mesh_diffusivity: Option<f64>,
+}
+
+impl StudyScheme {
+    /// As run options (the rest unset).
+    pub fn options(&self) -> RunOptions {
+        RunOptions {
+            redistribute: Some(self.redistribute),
+            redistribute_free: Some(self.redistribute_free),
+            relax: Some(self.relax),
+            mesh_diffusivity: self.mesh_diffusivity,
+            ..Default::default()
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Scaling {
+    Cubic,
+    Fixed,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum VerifyKind {
+    Geometry,
+    Stokes,
+}
+
+/// `run` and the scene shorthand: the run options plus the flags that are not options.
+#[derive(Args, Default)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub options: RunOptions,
+    /// TOML config file with run options as keys (CLI flags override it).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Write the first step's system (A, r, b_λ) as Matrix Market files into DIR, then run.
+    #[arg(long)]
+    pub dump_matrix: Option<PathBuf>,
+}
+
+impl RunArgs {
+    /// The config file's options with the CLI's on top.
+    pub fn options(&self) -> anyhow::Result<RunOptions> {
+        let file = match &self.config {
+            Some(p) => RunOptions::from_file(p)?,
+            None => RunOptions::default(),
+        };
+        Ok(file.merged(self.options.clone()))
+    }
+}

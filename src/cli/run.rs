@@ -1,0 +1,132 @@
+//! `run` and `resume`: the run's banner, progress (a bar on a terminal, plain lines
+//! otherwise) and summary line.
+
+use super::args::RunArgs;
+use anyhow::{bail, Context, Result};
+use fds_gpu::run::{Progress, Run};
+use std::io::IsTerminal;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+pub fn interrupt_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, flag.clone()).context("installing the signal handler")?;
+    }
+    Ok(flag)
+}
+
+/// A time or step size for people: rounded to 10 significant digits, so that 3·1e−5 prints
+/// as 0.00003, not 0.000030000000000000004.
+pub fn num(x: f64) -> String {
+    format!("{:.9e}", x)
+        .parse::<f64>()
+        .map_or_else(|_| x.to_string(), |r| r.to_string())
+}
+
+pub fn run_cmd(a: &RunArgs) -> Result<()> {
+    let cfg = a.options()?.resolve()?;
+    if !cfg.quiet {
+        println!(
+            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | solver {}{} | out {}",
+            cfg.scenario.name(),
+            cfg.mesh,
+            cfg.order,
+            num(cfg.tau),
+            num(cfg.t_end),
+            cfg.steps,
+            cfg.re,
+            cfg.be,
+            if cfg.volume_constraint { "on" } else { "off" },
+            cfg.solver,
+            if cfg.reuse_lu { " + LU reuse" } else { "" },
+            cfg.out.display()
+        );
+    }
+    let mut run = Run::new(cfg, interrupt_flag()?)?;
+    if let Some(dir) = &a.dump_matrix {
+        run.stepper
+            .dump_system(&run.surface, &run.state, dir)
+            .with_context(|| format!("--dump-matrix {}", dir.display()))?;
+        if !run.config.quiet {
+            println!("  step matrix of step 1 written to {}", dir.display());
+        }
+    }
+    execute(run)
+}
+
+pub fn execute(mut run: Run) -> Result<()> {
+    let quiet = run.config.quiet;
+    if !quiet {
+        for n in &run.notices {
+            println!("notice: {n}");
+        }
+        println!(
+            "  {} triangles, {} P_k nodes, {} unknowns",
+            run.surface.n_cells(),
+            run.surface.velocity.n_nodes,
+            run.stepper.n_unknowns()
+        );
+    }
+    let tty = std::io::stdout().is_terminal();
+    let bar = (!quiet && tty).then(|| {
+        let b = indicatif::ProgressBar::new(run.config.steps as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}, {per_sec}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_position(run.state.step as u64);
+        b
+    });
+    let mut last_log = std::time::Instant::now();
+    let started = std::time::Instant::now();
+    let mut report = |p: &Progress| {
+        if quiet {
+            return;
+        }
+        let msg = format!(
+            "t = {}/{}  ΔA = {:.2e}  ΔV = {:.2e}  E = {:.5e}",
+            num(p.t),
+            num(p.t_end),
+            p.d_area,
+            p.d_volume,
+            p.diag.e_total
+        );
+        if let Some(b) = &bar {
+            b.set_position(p.step as u64);
+            b.set_message(msg);
+        } else if last_log.elapsed().as_secs_f64() > 5.0 || p.step == p.steps {
+            last_log = std::time::Instant::now();
+            let rate = p.step as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            println!("  step {}/{}  {msg}  ({rate:.2} steps/s)", p.step, p.steps);
+        }
+    };
+    let s = run.execute(&mut report)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let out = run.out_dir();
+    let plots = fds_gpu::io::plot::plot_run_dir(&out);
+    if !quiet {
+        println!(
+            "summary: status {} | steps {} | t = {} | e_div {:.3e} | e_A {:.3e} | e_V {:.3e} | E_H {:.5} | ω {:.5} | r_S {:.4} | |Φ|max {:.1e} | wall {:.1} s (assembly {:.1}, factor {:.1}, solve {:.1}, other {:.1})",
+            s.status, s.steps, num(s.t_end), s.e_div, s.e_area, s.e_volume, s.e_helfrich_final, s.omega_final,
+            s.aspect_ratio_final, s.phi_max, s.wall_seconds, s.seconds.assembly, s.seconds.factorization,
+            s.seconds.solve, s.seconds.other
+        );
+        println!("  output in {}", out.display());
+        if let Err(e) = plots {
+            println!("  (plots not written: {e})");
+        }
+    }
+    if s.status == "completed" {
+        Ok(())
+    } else if s.status.starts_with("interrupted") {
+        eprintln!("{}", s.status);
+        std::process::exit(130);
+    } else {
+        bail!("{}", s.status)
+    }
+}

@@ -30,6 +30,8 @@ fn main() {
         .collect(),
     };
     let header = include.join("dmumps_c.h");
+    // Look again when MUMPS is installed (or removed) after a build.
+    println!("cargo:rerun-if-changed={}", header.display());
     // The sequential build ships a dummy MPI header in a subdirectory.
     let mpi_seq = include.join("mumps_seq");
     let lib_dir = lib_dirs

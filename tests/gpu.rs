@@ -5,6 +5,8 @@
 //! (`apt install mesa-vulkan-drivers libvulkan1`). Without one they fail when `CI=true`,
 //! and otherwise print a warning and return. `FDS_GPU_ADAPTER` picks an adapter by name.
 
+mod common;
+
 use fds_gpu::assembly::element_loop::{CpuElementLoop, ElementLoop};
 use fds_gpu::assembly::step::{KernelParams, StepLayout};
 use fds_gpu::fe::geometry::{ReferenceElement, Vec3};
@@ -16,36 +18,33 @@ use fds_gpu::mesh::Surface;
 
 const PRECISIONS: [Precision; 2] = [Precision::F64, Precision::F32];
 
-fn in_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| v == "true")
-}
-
-/// The GPU context, or `None` (with a loud warning) outside CI when there is no adapter.
-/// An adapter without `SHADER_F64` fails under CI and runs only the f32 checks otherwise.
+/// The GPU context, or `None` outside CI when there is no adapter (a SKIPPED line on
+/// stdout; under CI=true a missing adapter fails). An adapter without `SHADER_F64` fails
+/// under CI and runs only the f32 checks otherwise.
 fn context() -> Option<GpuContext> {
     let want = std::env::var("FDS_GPU_ADAPTER").ok();
     match GpuContext::new(want.as_deref(), true) {
         Ok(ctx) => {
             if !ctx.has_f64() {
-                let msg = format!(
-                    "adapter {} has no SHADER_F64; the f64 GPU tests need it (lavapipe offers it: \
-                     apt install mesa-vulkan-drivers libvulkan1)",
-                    ctx.adapter()
+                common::skip_or_fail(
+                    "f64 GPU checks",
+                    &format!(
+                        "adapter {} has no SHADER_F64 (lavapipe offers it: apt install \
+                         mesa-vulkan-drivers libvulkan1); f32 checks only",
+                        ctx.adapter()
+                    ),
                 );
-                assert!(!in_ci(), "{msg}");
-                eprintln!("\n!!!!! WARNING: {msg}; f64 GPU checks SKIPPED, f32 only !!!!!\n");
             }
             eprintln!("GPU tests on adapter {}", ctx.adapter());
             Some(ctx)
         }
         Err(e) => {
-            let msg = format!(
-                "no usable GPU adapter ({e}). The GPU tests need one; headless that is Mesa's \
-                 lavapipe: apt install mesa-vulkan-drivers libvulkan1"
-            );
-            assert!(!in_ci(), "{msg}");
-            eprintln!(
-                "\n!!!!! WARNING: {msg}\n!!!!! GPU-vs-CPU tests SKIPPED (they fail under CI=true)\n"
+            common::skip_or_fail(
+                "GPU-vs-CPU checks",
+                &format!(
+                    "no usable GPU adapter ({e}); headless that is Mesa's lavapipe: apt \
+                     install mesa-vulkan-drivers libvulkan1"
+                ),
             );
             None
         }

@@ -30,8 +30,11 @@ fn gpu_f64_run_matches_cpu_run() {
     let (gpu, gdir) = run("gpu");
     if !gpu.status.success() {
         let err = String::from_utf8_lossy(&gpu.stderr);
-        if err.contains("no GPU adapter") && std::env::var("CI").as_deref() != Ok("true") {
-            eprintln!("WARNING: no GPU adapter (install mesa-vulkan-drivers libvulkan1); GPU run check skipped: {err}");
+        if err.contains("no GPU adapter") {
+            common::skip_or_fail(
+                "GPU run check",
+                &format!("no GPU adapter (apt install mesa-vulkan-drivers libvulkan1): {err}"),
+            );
             return;
         }
         panic!("GPU run failed (lavapipe needs apt mesa-vulkan-drivers libvulkan1): {err}");

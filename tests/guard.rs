@@ -15,7 +15,48 @@ fn run(dir: &Path, args: &[&str]) -> (Option<i32>, serde_json::Value) {
     (out.status.code(), serde_json::from_str(&s).unwrap())
 }
 
+/// summary.json's keys whose value may be `null` because the Rust field is an `Option`
+/// (not applicable to this run). serde_json writes a NaN or ∞ as `null` too, so a null
+/// anywhere else is a non-finite number that the text search below cannot see.
+const OPTIONAL_SUMMARY_KEYS: [&str; 2] = ["mesh_diffusivity", "killing_residuals"];
+
+/// Paths of the `null` values in a JSON document.
+fn nulls(v: &serde_json::Value, at: &str, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Null => out.push(at.to_string()),
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                nulls(x, &format!("{at}[{i}]"), out);
+            }
+        }
+        serde_json::Value::Object(o) => {
+            for (k, x) in o {
+                nulls(x, &format!("{at}.{k}"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn null_detection_sees_a_nan_in_json() {
+    let v = serde_json::json!({"e_total": f64::NAN, "mesh_diffusivity": null});
+    let mut found = Vec::new();
+    nulls(&v, "", &mut found);
+    found.retain(|p| !OPTIONAL_SUMMARY_KEYS.iter().any(|k| p == &format!(".{k}")));
+    assert_eq!(found, vec![".e_total".to_string()]);
+}
+
 fn no_nan_anywhere(dir: &Path) {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let mut found = Vec::new();
+    nulls(&summary, "", &mut found);
+    found.retain(|p| !OPTIONAL_SUMMARY_KEYS.iter().any(|k| p == &format!(".{k}")));
+    assert!(
+        found.is_empty(),
+        "summary.json holds null (a NaN or ∞ written by serde_json) at {found:?}"
+    );
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
         let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
@@ -124,7 +165,7 @@ fn guard_stiff_huge_step() {
 }
 
 /// The energy bound: the coarse bunny with smooth lifting, at rest, releases its bending
-/// energy in a burst and then E_total rises within a dozen steps of τ = 1e-5 (SPEC §9, the
+/// energy in a burst and then E_total rises within a dozen steps of τ = 1e-5 (method §9, the
 /// extreme case); the default 5 % bound per step catches it.
 #[test]
 fn guard_energy_growth_bound() {

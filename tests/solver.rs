@@ -1,6 +1,8 @@
 //! Linear solver backends, factorization reuse (GMRES with an old LU) and Matrix Market
 //! export, on synthetic saddle-point matrices and on a real step matrix.
 
+mod common;
+
 use faer::sparse::SymbolicSparseColMat;
 use fds_gpu::fe::geometry::ReferenceElement;
 use fds_gpu::mesh::builtin::{icosphere, ExactSurface};
@@ -163,10 +165,12 @@ fn solver_kind_names_round_trip_and_unknown_names_list_the_known_ones() {
 fn ci_builds_include_mumps() {
     // .ci/setup installs libmumps-seq-dev; a CI build without it would silently test faer
     // only (build.rs falls back with a warning), so it fails here instead.
-    if std::env::var("CI").is_ok_and(|v| v == "true" || v == "1") {
-        assert!(
-            SolverKind::Mumps.is_available(),
-            "CI build without MUMPS: install libmumps-seq-dev (.ci/setup)"
+    // Outside CI a build without MUMPS says so in one visible line: every MUMPS check
+    // below (the backends of `SolverKind::available()`) then runs on faer alone.
+    if !SolverKind::Mumps.is_available() {
+        common::skip_or_fail(
+            "MUMPS checks",
+            "this build has no MUMPS (apt install libmumps-seq-dev, then rebuild)",
         );
     }
     assert_eq!(

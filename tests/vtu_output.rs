@@ -1,6 +1,8 @@
 //! VTU/PVD output: structure, binary payloads and node order of curved Lagrange
 //! triangles, checked with an XML parser, a base64 decoder and (where installed) meshio.
 
+mod common;
+
 use std::collections::HashMap;
 use std::io::Write as _;
 use std::path::Path;
@@ -258,20 +260,19 @@ fn check_order(order: usize) -> tempfile::TempDir {
     dir
 }
 
-/// If VTK's Python module is installed (optional, `pip install vtk`): reads the file
-/// with VTK itself and checks the cell type, that VTK's own parametric node layout of
-/// the cell equals [`lagrange_triangle_nodes`], and that VTK's interpolation of every
-/// curved cell equals the P_k Lagrange interpolant on our layout at interior points.
+/// Reads the file with VTK itself (python3-vtk9, installed by .ci/setup) and checks the cell
+/// type, that VTK's own parametric node layout of the cell equals
+/// [`lagrange_triangle_nodes`], and that VTK's interpolation of every curved cell equals
+/// the P_k Lagrange interpolant on our layout at interior points. The one independent check
+/// of the node order: required under CI, a visible SKIPPED line elsewhere.
 fn vtk_read_back(path: &Path, order: usize) {
-    let have_vtk = Command::new("python3")
-        .args(["-c", "import vtk"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !have_vtk {
-        println!("note: python3 module 'vtk' not installed; skipping the VTK read-back");
+    let Some(python) = common::python_with(&["vtk", "numpy"]) else {
+        common::skip_or_fail(
+            "VTK read-back",
+            "no python3 imports vtk and numpy (apt install python3-vtk9)",
+        );
         return;
-    }
+    };
     let script = r#"
 import sys
 import numpy as np
@@ -309,7 +310,7 @@ print("max_interpolation_diff", worst)
         .flatten()
         .map(|v| format!("{v:?}"))
         .collect();
-    let out = Command::new("python3")
+    let out = Command::new(&python)
         .args(["-c", script])
         .arg(path)
         .arg(order.to_string())
@@ -358,37 +359,22 @@ print("max_interpolation_diff", worst)
         diff < 1e-12,
         "VTK interpolates the cells differently: {diff}"
     );
-}
-
-/// Whether `python3 -c "import meshio"` works. Without it: fail under CI=true, warn
-/// and skip otherwise.
-fn meshio_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import meshio"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !ok {
-        let msg = "meshio is not importable by python3; install it with `pip install meshio` \
-                   to check that the .vtu files read back";
-        if std::env::var("CI").as_deref() == Ok("true") {
-            panic!("{msg} (required when CI=true)");
-        }
-        // Written to the stderr handle directly: libtest captures eprintln! of passing
-        // tests, and this warning must be seen.
-        let _ = writeln!(
-            std::io::stderr(),
-            "WARNING: {msg}; skipping the meshio read-back"
-        );
-    }
-    ok
+    common::report(&format!(
+        "VTK read-back ran ({}, k = {order}): cell type {want_type}, node layout = VTK's, \
+         max interpolation difference {diff:.1e}",
+        python.display()
+    ));
 }
 
 /// Reads the file with meshio and compares counts, points and connectivity.
 fn meshio_read_back(path: &Path, points: &[[f64; 3]], cells: &[usize], npc: usize) {
-    if !meshio_available() {
+    let Some(python) = common::python_with(&["meshio", "numpy"]) else {
+        common::skip_or_fail(
+            "meshio read-back",
+            "no python3 imports meshio and numpy (apt install python3-meshio)",
+        );
         return;
-    }
+    };
     let (n_points, n_cells) = (points.len(), cells.len() / npc);
     // Expected points and connectivity go in on stdin, one line each.
     let script = r#"
@@ -418,7 +404,7 @@ print("connectivity_equal", bool(np.array_equal(conn, want_conn)))
         input.push_str(&format!("{c} "));
     }
     input.push('\n');
-    let mut child = Command::new("python3")
+    let mut child = Command::new(&python)
         .args(["-c", script])
         .arg(path)
         .stdin(Stdio::piped())

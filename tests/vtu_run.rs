@@ -2,6 +2,8 @@
 //! .ci/setup): the area of the curved P_k surface recomputed from the file's points and
 //! connectivity with its own quadrature agrees with the run's diagnostics.
 
+mod common;
+
 use std::process::Command;
 
 const AREA_PY: &str = r#"
@@ -45,19 +47,13 @@ print(repr(float(area)))
 
 #[test]
 fn vtu_area_read_back_by_meshio() {
-    if Command::new("python3")
-        .args(["-c", "import meshio, numpy"])
-        .status()
-        .map(|s| !s.success())
-        .unwrap_or(true)
-    {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "meshio/numpy missing: run .ci/setup (pip install meshio)"
+    let Some(python) = common::python_with(&["meshio", "numpy"]) else {
+        common::skip_or_fail(
+            "VTU area read-back",
+            "no python3 imports meshio and numpy (apt install python3-meshio)",
         );
-        eprintln!("WARNING: meshio not importable; skipping the independent VTU read-back");
         return;
-    }
+    };
     for k in [2usize, 3] {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("r");
@@ -75,7 +71,7 @@ fn vtu_area_read_back_by_meshio() {
             .status()
             .unwrap();
         assert!(st.success());
-        let out = Command::new("python3")
+        let out = Command::new(&python)
             .args(["-c", AREA_PY])
             .arg(dir.join("surface_000002.vtu"))
             .arg(k.to_string())

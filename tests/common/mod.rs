@@ -51,3 +51,48 @@ pub fn run(dir: &Path, mut opts: RunOptions) -> Summary {
     let mut r = Run::new(cfg, Arc::new(AtomicBool::new(false))).expect("run set-up");
     r.execute(&mut |_| {}).expect("run executes")
 }
+
+/// Whether this is a CI run (`CI=true`): there every optional component must be present.
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
+}
+
+/// A check whose component is missing: under CI it fails (a green CI must mean the check
+/// ran); otherwise it prints one line straight to the process's stdout (not through
+/// libtest's capture, so it shows without `--nocapture`) and the caller returns.
+pub fn skip_or_fail(check: &str, why: &str) {
+    use std::io::Write;
+    let msg = format!("{check} NOT RUN: {why}");
+    assert!(!in_ci(), "{msg} (required when CI=true; run .ci/setup)");
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "\nSKIPPED: {msg}");
+    let _ = out.flush();
+}
+
+/// The first Python interpreter that imports every module of `modules`: `$FDS_PYTHON`,
+/// then Debian's `/usr/bin/python3` (where .ci/setup installs python3-meshio and
+/// python3-vtk9), then `python3` on PATH. `None` when none does.
+pub fn python_with(modules: &[&str]) -> Option<std::path::PathBuf> {
+    let mut candidates: Vec<std::path::PathBuf> = Vec::new();
+    if let Some(p) = std::env::var_os("FDS_PYTHON") {
+        candidates.push(p.into());
+    }
+    candidates.push("/usr/bin/python3".into());
+    candidates.push("python3".into());
+    let import = format!("import {}", modules.join(", "));
+    candidates.into_iter().find(|py| {
+        std::process::Command::new(py)
+            .args(["-c", &import])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    })
+}
+
+/// One line straight to the process's stdout (visible without `--nocapture`), for a check
+/// whose having run must show in CI's log.
+pub fn report(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}");
+    let _ = out.flush();
+}

@@ -271,6 +271,6 @@ impl RunArgs {
             Some(p) => RunOptions::from_file(p)?,
             None => RunOptions::default(),
         };
-        Ok(file.merged(self.options.clone()))
+        Ok(file.merged(self.options.clone())?)
     }
 }

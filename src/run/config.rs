@@ -49,7 +49,8 @@ fn negated(s: &str) -> Result<bool, String> {
 }
 
 fn solver_kind(s: &str) -> Result<crate::solve::SolverKind, String> {
-    s.parse().map_err(|e: crate::solve::SolveError| e.to_string())
+    s.parse()
+        .map_err(|e: crate::solve::SolveError| e.to_string())
 }
 
 /// The options of a run as given: every one is a `run` flag (clap) and a key of the TOML
@@ -298,20 +299,23 @@ impl RunOptions {
     }
 
     /// `self` with every option set in `over` replaced (CLI over file). Generic over the
-    /// fields (through their serde form), so a new option needs no line here.
-    pub fn merged(self, over: RunOptions) -> RunOptions {
-        let (Ok(serde_json::Value::Object(mut base)), Ok(serde_json::Value::Object(top))) =
-            (serde_json::to_value(&self), serde_json::to_value(&over))
-        else {
-            unreachable!("RunOptions serializes to a JSON object")
+    /// fields (through their TOML form, which keeps NaN and ∞ for `resolve` to reject and
+    /// leaves unset options out), so a new option needs no line here.
+    pub fn merged(self, over: RunOptions) -> Result<RunOptions, ConfigError> {
+        // Fails only for values TOML cannot hold (a path that is not UTF-8).
+        let unrepresentable = |e: String| ConfigError::Invalid {
+            name: "options",
+            value: String::new(),
+            why: format!("cannot be written as TOML: {e}"),
         };
-        for (key, value) in top {
-            if !value.is_null() {
-                base.insert(key, value);
-            }
-        }
-        serde_json::from_value(serde_json::Value::Object(base))
-            .expect("a merge of two valid RunOptions is valid")
+        let table = |o: &RunOptions| -> Result<toml::Table, ConfigError> {
+            let text = toml::to_string(o).map_err(|e| unrepresentable(e.to_string()))?;
+            toml::from_str(&text).map_err(|e| unrepresentable(e.to_string()))
+        };
+        let mut base = table(&self)?;
+        base.extend(table(&over)?);
+        let text = toml::to_string(&base).map_err(|e| unrepresentable(e.to_string()))?;
+        toml::from_str(&text).map_err(|e| unrepresentable(e.to_string()))
     }
 
     /// Resolves defaults from the scene and validates every value.

@@ -1,4 +1,4 @@
-//! Linear-solver benchmark on the real step matrix of the bunny at rest (SPEC §5; u = 0, H
+//! Linear-solver benchmark on the real step matrix of the bunny at rest (method §5; u = 0, H
 //! from the discrete mean curvature, τ = 1e−4, Re = 1, Be = 2, volume constraint on).
 //!
 //! For each case (mesh, k) and each backend this build has: unknowns, nnz, fill, peak

@@ -4,12 +4,12 @@
 //! constraint (Y·ν, h) = 0 only weak, the shape itself slowly changes). A mesh in
 //! BGN equilibrium would give Y → 0; on the P_k meshes here the nodes keep sliding by a
 //! τ-independent amount per step, so with the paper's (K) the mesh velocity Y/τ grows like
-//! 1/τ and the perturbed sphere has no τ → 0 limit (README, *Convergence in τ*; the rate
+//! 1/τ and the perturbed sphere has no τ → 0 limit (docs/results/time-step.md, *Convergence in τ*; the rate
 //! form `--mesh-diffusivity` removes it). Also prints q_S.
 //!
 //! A fourth argument `lumped` uses BGN's P1 structure instead (HRZ-lumped mass, nodal
 //! normals; `NormalForm::LumpedNodal`), to see whether it stops the creep: it does not
-//! (README).
+//! (docs/results/time-step.md).
 //!
 //! `cargo run --release --example bgn_creep -- [MESH] [K] [SWEEPS] [consistent|lumped]`
 //! (default perturbed-sphere:1 2 600 consistent).

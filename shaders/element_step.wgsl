@@ -1,4 +1,4 @@
-// Element matrices and loads of the time step (SPEC §5); GPU twin of
+// Element matrices and loads of the time step (method §5); GPU twin of
 // `fds_gpu::assembly::step::step_element`, same local entry layout (StepLayout).
 //
 // One workgroup per element; its invocations take the element's work items in turn.

@@ -1,4 +1,4 @@
-// Curved-element geometry at every quadrature point (SPEC §3); GPU twin of
+// Curved-element geometry at every quadrature point (method §3); GPU twin of
 // `fds_gpu::fe::geometry::point_geometry`, plus u^n and v^n interpolated at the point.
 //
 // One invocation per (element, quadrature point) of the chunk. The invocation gathers the

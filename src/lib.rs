@@ -6,7 +6,7 @@
 //! multiplier, BGN tangential redistribution, curved P_k triangles (k = 2, 3) with
 //! Taylor–Hood P_k/P_{k−1} elements and a semi-implicit Euler step.
 //!
-//! The method computed is `SPEC.md` (the paper with its sign error in (K) fixed).
+//! The method computed is `docs/method.md` (the paper with its sign error in (K) fixed).
 
 // Index loops mirror the index notation of the paper's formulas (g_ab, B_ij, φ_a); the
 // element kernels take the element's arrays one by one, as the WGSL kernels do.

@@ -1,5 +1,5 @@
 //! Foundation acceptance: geometry of the curved P_k sphere converges at the rates of
-//! SPEC §8 (area, volume ≥ k+1; ν ≥ k; B + P ≥ k−1; discrete H ≥ k−1, the last also on the
+//! method §8 (area, volume ≥ k+1; ν ≥ k; B + P ≥ k−1; discrete H ≥ k−1, the last also on the
 //! perturbed sphere against its exact mean curvature), each with the
 //! issue's 0.3 allowance, measured on the asymptotic EOC (levels 3→4).
 

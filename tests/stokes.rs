@@ -6,8 +6,8 @@
 //! velocity h^{min(k+1, k_ν)}, normal velocity and div_P u h^{min(k, k_ν − 1)}, each with the
 //! issue's 0.3 allowance. On the sphere k_ν = 3 for both k = 2 (even-degree superconvergence)
 //! and k = 3 (measured in tests/geometry.rs). The targets ‖u − u_h‖ ≥ k + 0.7 and
-//! ‖div‖ ≥ k − 0.3 are not reached by this method (see the README: the normal velocity is
-//! controlled only in L², and the P_k normal is one order short); the README quotes the
+//! ‖div‖ ≥ k − 0.3 are not reached by this method (see docs/results/stokes.md: the normal velocity is
+//! controlled only in L², and the P_k normal is one order short); docs/results/stokes.md quotes the
 //! measured table from `fds-gpu verify stokes`.
 
 use fds_gpu::verify::geometry::eoc;

@@ -1,5 +1,5 @@
-//! Acceptance tests of the time step (SPEC §5, §9): rest state, energy law, volume
-//! constraint. Small meshes; the longer studies are commands quoted in the README.
+//! Acceptance tests of the time step (method §5, §9): rest state, energy law, volume
+//! constraint. Small meshes; the longer studies are commands quoted in docs/results/time-step.md.
 
 mod common;
 use common::{run, Csv};
@@ -17,7 +17,7 @@ fn opts(scenario: &str, mesh: &str, tau: f64, steps: usize, vc: bool) -> RunOpti
     }
 }
 
-/// A sphere at rest stays at rest up to the first-step transient (SPEC §9): the spurious
+/// A sphere at rest stays at rest up to the first-step transient (method §9): the spurious
 /// velocity decays, and it and the mesh motion shrink with h (≥ 4× from level 2 to 3;
 /// second-order consistency of the P2 geometry would give about 2² = 4 per halving of h).
 #[test]
@@ -83,7 +83,7 @@ fn rate_form_of_bgn_moves_the_nodes_by_order_tau() {
     assert!((0.8..1.05).contains(&rate), "rate form: order {rate}");
 }
 
-/// With the constraint on, the λ guard holds λ = 0 on the sphere (Φ_δ ≈ 0, SPEC §9), and
+/// With the constraint on, the λ guard holds λ = 0 on the sphere (Φ_δ ≈ 0, method §9), and
 /// the run equals the unconstrained one.
 #[test]
 fn lambda_guard_on_sphere() {
@@ -173,7 +173,7 @@ fn volume_constraint_holds_volume() {
 /// First order in τ on a fixed mesh: the Killing scene on sphere:1 (k = 2) to T = 0.5,
 /// against τ = 5e−4. Euler's error is O(τ), so the EOC of u(T), E_H(T) and E_kin(T) must
 /// be ≥ 0.8 (the bound). The nodal positions X(T) are not asserted: the BGN
-/// equation (K) slides the nodes tangentially by a τ-independent amount per step (README,
+/// equation (K) slides the nodes tangentially by a τ-independent amount per step (docs/results/time-step.md,
 /// `examples/bgn_creep.rs`), which spoils the EOC of X on coarse meshes.
 #[test]
 fn first_order_in_tau_on_the_killing_scene() {
@@ -204,10 +204,10 @@ fn first_order_in_tau_on_the_killing_scene() {
 
 /// First order in τ on the perturbed sphere (volume constraint on, Re = 1) with the rate
 /// form of BGN, which makes the τ → 0 limit exist (the paper's (K) moves the nodes by a
-/// τ-independent amount per step; on this mesh its runs blow up below τ ≈ 8e−6, README).
+/// τ-independent amount per step; on this mesh its runs blow up below τ ≈ 8e−6, docs/results/time-step.md).
 /// Neighbour differences (no reference) of E_H(T), E_kin(T) and the surface at T, with the
 /// order measured against τ_j − τ_{j+1}: EOC ≥ 0.8 for the finest pair (E_H(T) reaches it
-/// last, below τ ≈ 3e−5 on this mesh; README).
+/// last, below τ ≈ 3e−5 on this mesh; docs/results/time-step.md).
 #[test]
 fn first_order_in_tau_on_the_perturbed_sphere_with_the_rate_form() {
     let dir = tempfile::tempdir().expect("tempdir");

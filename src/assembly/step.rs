@@ -113,7 +113,7 @@ pub struct ElementOutput<'a> {
     pub rhs_lambda: &'a mut [f64],
 }
 
-/// Evaluates the element matrix and loads of SPEC §5 on one curved element.
+/// Evaluates the element matrix and loads of method §5 on one curved element.
 ///
 /// `nodes`: X^n at the element's P_k nodes; `u`: u^n there; `v`: v^n = u^n − Y^n/τ there.
 pub fn step_element(

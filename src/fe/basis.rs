@@ -1,6 +1,6 @@
 //! P_k Lagrange basis on the reference triangle {(ξ₁, ξ₂): ξ₁, ξ₂ ≥ 0, ξ₁ + ξ₂ ≤ 1}.
 //!
-//! Nodes in VTK Lagrange-triangle order (SPEC §2): the 3 vertices (0,0), (1,0), (0,1), then
+//! Nodes in VTK Lagrange-triangle order (method §2): the 3 vertices (0,0), (1,0), (0,1), then
 //! k−1 nodes on each edge in the order (v0→v1), (v1→v2), (v2→v0), then the interior nodes.
 //! The basis is obtained by inverting the monomial Vandermonde matrix once per order; for
 //! k ≤ 3 it is well conditioned, and the values are checked against the Kronecker property.

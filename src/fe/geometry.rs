@@ -1,4 +1,4 @@
-//! Geometry of a curved P_k triangle at its quadrature points (SPEC §3).
+//! Geometry of a curved P_k triangle at its quadrature points (method §3).
 //!
 //! X(ξ) = Σ_j X_j φ_j(ξ); tangents t_a = ∂X/∂ξ_a; metric g_ab = t_a·t_b; √g = |t₁ × t₂|;
 //! outward normal ν = (t₁ × t₂)/√g; P = I − ν⊗ν; h_ab = ∂²X/∂ξ_a∂ξ_b · ν;
@@ -112,7 +112,7 @@ pub struct QuadPointGeometry {
 }
 
 impl QuadPointGeometry {
-    /// tr B (the geometric mean curvature in the SPEC's convention, −2 on the unit sphere).
+    /// tr B (the geometric mean curvature in method §3's convention, −2 on the unit sphere).
     pub fn trace_b(&self) -> f64 {
         self.shape_operator[0][0] + self.shape_operator[1][1] + self.shape_operator[2][2]
     }

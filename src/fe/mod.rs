@@ -1,4 +1,4 @@
-//! Reference Lagrange elements, quadrature, and curved-element geometry (SPEC §2–§4).
+//! Reference Lagrange elements, quadrature, and curved-element geometry (method §2–§4).
 
 pub mod basis;
 pub mod geometry;

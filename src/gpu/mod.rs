@@ -1,4 +1,4 @@
-//! GPU evaluation of the time-step element kernel with wgpu (DESIGN.md, "Data flow").
+//! GPU evaluation of the time-step element kernel with wgpu (docs/design.md, "Data flow of one step").
 //!
 //! - [`GpuContext`]: instance, adapter choice (`--adapter` substring of the adapter name,
 //!   all backends), device with `SHADER_F64` when asked for and offered.

@@ -7,7 +7,7 @@ use super::TriMesh;
 pub enum ExactSurface {
     /// The unit sphere.
     UnitSphere,
-    /// X = r X_S with r = 1 + 0.4 cos θ sin 3ψ (θ azimuth, ψ polar angle), SPEC §7.
+    /// X = r X_S with r = 1 + 0.4 cos θ sin 3ψ (θ azimuth, ψ polar angle), method §7.
     PerturbedSphere,
 }
 

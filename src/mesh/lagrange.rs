@@ -1,4 +1,4 @@
-//! Global numbering of P_m Lagrange nodes on a triangulation (SPEC §2).
+//! Global numbering of P_m Lagrange nodes on a triangulation (method §2).
 //!
 //! Vertices keep their indices; each edge owns m−1 nodes, numbered once and stored from its
 //! lower to its higher vertex index, so the two triangles sharing an edge (which traverse it

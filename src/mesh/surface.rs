@@ -8,11 +8,19 @@ use crate::fe::geometry::{norm, Vec3};
 
 /// Where the higher-order nodes of a mesh without a known exact surface are placed.
 #[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
 )]
 #[serde(rename_all = "kebab-case")]
 pub enum Lifting {
-    /// On the flat triangles (SPEC §2 default): all curvature sits in the kinks.
+    /// On the flat triangles (method §2 default): all curvature sits in the kinks.
     #[default]
     Flat,
     /// On the curved PN triangle of Vlachos et al. (2001, "Curved PN triangles"), a cubic
@@ -107,7 +115,7 @@ pub struct Surface {
 
 impl Surface {
     /// Builds the P_k surface on `flat`: higher-order nodes are placed on `exact` when given,
-    /// else on the flat triangles (SPEC §2).
+    /// else on the flat triangles (method §2).
     pub fn new(name: &str, flat: TriMesh, k: usize, exact: Option<ExactSurface>) -> Self {
         Self::with_lifting(name, flat, k, exact, Lifting::Flat)
     }
@@ -182,14 +190,14 @@ impl Surface {
         out.extend(self.velocity.cell(t).iter().map(|&g| self.nodes[g]));
     }
 
-    /// h: the longest straight edge between the vertices of any triangle (SPEC §2), measured
+    /// h: the longest straight edge between the vertices of any triangle (method §2), measured
     /// on the current vertex positions.
     pub fn mesh_size(&self) -> f64 {
         self.edge_stats().0
     }
 
     /// (h = longest edge, q_S = max h_T / min h_T, max_T q_T = longest/shortest edge of T),
-    /// with h_T the longest edge of T (SPEC §6).
+    /// with h_T the longest edge of T (method §6).
     pub fn edge_stats(&self) -> (f64, f64, f64) {
         let mut hmax: f64 = 0.0;
         let mut hmin = f64::INFINITY;

@@ -152,7 +152,7 @@ pub struct Seconds {
 pub struct Extrema {
     /// max_t ‖div_P u‖.
     pub e_div: f64,
-    /// max over steps ≥ 2 of ‖div_P u‖ (first step left out, SPEC §9).
+    /// max over steps ≥ 2 of ‖div_P u‖ (first step left out, method §9).
     pub e_div_after_first: f64,
     /// max ΔA.
     pub e_area: f64,
@@ -345,7 +345,7 @@ impl Run {
         let mut notices = Vec::new();
         let backend = choose_backend(&config, &surface, &mut stepper, &mut notices)?;
         // Shape relaxation (--relax): the interpolated nodes carry discrete-curvature noise of
-        // size h^{k−1}, which the bending force turns into a mesh-scale flow in step 1 (SPEC
+        // size h^{k−1}, which the bending force turns into a mesh-scale flow in step 1 (method
         // §9; measured: without bending the step-1 kick is gone). Pseudo-steps with u reset to
         // u⁰ let the discrete surface relax that noise (a normal change of O(h^{k+1}), within
         // the interpolation error) and reach BGN equilibrium, before t = 0. They use the

@@ -8,7 +8,7 @@ use crate::scheme::State;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The diagnostics.csv header (SPEC §6 quantities, then solver and timing columns).
+/// The diagnostics.csv header (method §6 quantities, then solver and timing columns).
 pub const CSV_HEADER: &str = "step,t,area,volume,d_area,d_volume,e_helfrich,e_kinetic,e_total,div_error,q_s,q_t_max,lambda,phi,omega,l_z,aspect_ratio,d_sphere,wall_s,phi_delta,lambda_guarded,tau,momentum_x,momentum_y,momentum_z,max_u,min_sqrt_g,t_assembly,t_factor,t_solve,t_other";
 
 /// One row.
@@ -292,7 +292,7 @@ struct FrameFields {
 }
 
 /// Unit nodal normals of the P_k nodes: the average of the normals of the elements that
-/// share the node (the normal itself is discontinuous across element edges, SPEC §3).
+/// share the node (the normal itself is discontinuous across element edges, method §3).
 pub fn nodal_normals(surface: &Surface, re: &ReferenceElement) -> Vec<Vec3> {
     let n = surface.velocity.n_nodes;
     let mut nsum = vec![[0.0; 3]; n];

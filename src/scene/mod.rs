@@ -1,4 +1,4 @@
-//! The scenes of SPEC §7: initial data, which terms they need, and run-size defaults that
+//! The scenes of method §7: initial data, which terms they need, and run-size defaults that
 //! finish within minutes on a 2-core machine (the paper's setting is reachable by options).
 
 use crate::fe::geometry::Vec3;
@@ -63,7 +63,7 @@ impl Scene {
         }
     }
 
-    /// Defaults (see the README for the paper's setting of each scene).
+    /// Defaults (the paper's setting of each scene: examples/*.toml).
     pub fn defaults(&self) -> SceneDefaults {
         match self {
             Scene::Killing => SceneDefaults {
@@ -86,10 +86,10 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
             },
-            // The coarse bunny (500 triangles) is the extreme case of SPEC §9: its faceted
+            // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
             // of τ = 1e-5. The 5k mesh (h three times smaller) runs through the burst
-            // stably (measured, README), and with MUMPS a step costs about a second here.
+            // stably (measured: docs/results/bunny.md), and with MUMPS a step costs about a second here.
             Scene::Bunny => SceneDefaults {
                 mesh: "bunny:5k",
                 order: 2,

@@ -1,4 +1,4 @@
-//! The quantities of SPEC §6, evaluated on the current surface for the current state.
+//! The quantities of method §6, evaluated on the current surface for the current state.
 
 use super::step::State;
 use crate::assembly::scalar::DegenerateElement;

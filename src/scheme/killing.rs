@@ -1,5 +1,5 @@
 //! Residuals r₀…r₃ of the paper's §4.1 for a surface rotating rigidly about e_z: they test
-//! whether the final state is the stationary rotating shape (SPEC §6, with its fixes:
+//! whether the final state is the stationary rotating shape (method §6, with its fixes:
 //! w = (x₁, −x₀, 0) about the centroid, and F_z = −ω² x_⊥ used once).
 //!
 //! r₀ = ‖u·ν‖, r₁ = ‖u − ω w‖, r₂ = ‖P F_z + ∇_S p‖,

@@ -1,4 +1,4 @@
-//! The time step of SPEC §5 and the diagnostics of SPEC §6.
+//! The time step of method §5 and the diagnostics of method §6.
 
 pub mod curvature;
 pub mod diagnostics;

@@ -1,4 +1,4 @@
-//! One semi-implicit Euler step n → n+1 of SPEC §5, with the volume multiplier λ from one
+//! One semi-implicit Euler step n → n+1 of method §5, with the volume multiplier λ from one
 //! factorization and two right-hand sides.
 
 use crate::assembly::element_loop::{
@@ -13,7 +13,7 @@ use crate::solve::{ReuseStats, ReusingSolver, SolveError, SolverConfig};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Relative threshold ε of the λ guard of SPEC §9: λ = 0 when |Φ_δ| < ε τ |S|.
+/// Relative threshold ε of the λ guard of method §9: λ = 0 when |Φ_δ| < ε τ |S|.
 pub const LAMBDA_GUARD_EPS: f64 = 1e-3;
 
 /// Physical and numerical parameters of a step.

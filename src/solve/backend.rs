@@ -70,7 +70,7 @@ impl SolverKind {
     }
 
     /// What `auto` means: the fastest backend this build has, as measured by
-    /// `cargo bench --bench solve` (README): MUMPS where it is linked, else faer's LU.
+    /// `cargo bench --bench solve` (docs/results/solver.md): MUMPS where it is linked, else faer's LU.
     pub fn preferred() -> SolverKind {
         if Self::Mumps.is_available() {
             Self::Mumps

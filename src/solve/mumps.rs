@@ -1,7 +1,7 @@
 //! MUMPS (multifrontal LU, Amestoy et al.) through a small C shim (`csrc/mumps_shim.c`),
 //! linked from the system's sequential MUMPS (Debian `libmumps-seq-dev`).
 //!
-//! Why MUMPS: the step matrix of SPEC §5 is structurally symmetric but has zero diagonal
+//! Why MUMPS: the step matrix of method §5 is structurally symmetric but has zero diagonal
 //! entries (the (K) rows for H and the pressure rows). faer's LU bounds its fill by the
 //! Cholesky factor of AᵀA, far above what a symmetric ordering of A + Aᵀ predicts; MUMPS
 //! orders A + Aᵀ (SCOTCH/METIS/AMD, chosen automatically) and pivots by threshold inside the

@@ -1,7 +1,7 @@
 //! The bending force of (M) against the first variation of the discrete Helfrich energy, on
 //! the perturbed sphere, where (unlike on the sphere) ∇_S H and β do not vanish.
 //!
-//! The energy law of SPEC §6 rests on d/dε ½∫H² = −F(W) for a surface velocity W, with the
+//! The energy law of method §6 rests on d/dε ½∫H² = −F(W) for a surface velocity W, with the
 //! bending functional F(W) = (∇_S H, ∇_S(ν·W)) − (βHν, W) of (M). Here the left side is a
 //! central difference of ½∫H_ε² (H_ε from (N)+(K) with u = 0 on the surface X + εW) and the
 //! right side is read off the assembled element kernel (its u–H block is −(τ/Be) F), so

@@ -29,7 +29,7 @@ pub struct GeometryLevel {
     pub curvature_error: f64,
 }
 
-/// Area and volume of a curved surface, (1/3)∫ x·ν for the volume (SPEC §6).
+/// Area and volume of a curved surface, (1/3)∫ x·ν for the volume (method §6).
 pub fn area_volume(surface: &Surface, re: &ReferenceElement) -> Option<(f64, f64)> {
     let mut a = 0.0;
     let mut v = 0.0;
@@ -147,7 +147,7 @@ fn perturbed_level_set(x: [f64; 3]) -> f64 {
     r - 1.0 - PERTURBATION * sx * (4.0 * sz * sz - 1.0)
 }
 
-/// Exact mean curvature H = tr B = −div(∇F/|∇F|) of the perturbed sphere (SPEC §3's sign:
+/// Exact mean curvature H = tr B = −div(∇F/|∇F|) of the perturbed sphere (method §3's sign:
 /// −2 on the unit sphere) at the level set of F through x, from central differences of F:
 /// H = −(|∇F|² ΔF − ∇Fᵀ(∇²F)∇F)/|∇F|³. The step δ = 1e−4 gives a truncation error
 /// O(δ²) ≈ 1e−8 and a round-off error O(ε/δ²) ≈ 1e−8, far below the errors measured.

@@ -1,6 +1,7 @@
 //! Surface meshes: reading, validation, built-in surfaces, P_k node numbering, quality.
 
 pub mod error;
+mod formats;
 pub mod io;
 pub mod validate;
 

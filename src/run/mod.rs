@@ -1,271 +1,31 @@
 //! A simulation run: set-up, the time loop with its stability guard, diagnostics.csv,
 //! VTU frames, checkpoints, summary.json.
 
+mod backend;
 pub mod checkpoint;
 pub mod config;
+mod error;
+mod guard;
 pub mod output;
+mod summary;
+
+use backend::choose_backend;
+pub use backend::solver_config;
+pub use error::RunError;
+pub use summary::{Extrema, Seconds, Summary};
 
 use crate::fe::geometry::{norm, ReferenceElement, Vec3};
 use crate::mesh::load::load_surface_lifted;
-use crate::mesh::{LoadError, Surface};
-use crate::scheme::curvature::{bgn_mean_curvature, CurvatureError};
+use crate::mesh::Surface;
+use crate::scheme::curvature::bgn_mean_curvature;
 use crate::scheme::step::{divergence_error, StepError};
 use crate::scheme::{diagnostics, Diagnostics, State, StepReport, Stepper};
 pub use config::{BackendChoice, ConfigError, PrecisionChoice, RunConfig, RunOptions};
 use output::{CsvWriter, Frames};
-use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Errors that end a run before it starts or when output cannot be written.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// Bad configuration.
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    /// Bad mesh.
-    #[error(transparent)]
-    Load(#[from] LoadError),
-    /// Initial curvature failed.
-    #[error(transparent)]
-    Curvature(#[from] CurvatureError),
-    /// The first step could not even be set up.
-    #[error(transparent)]
-    Step(#[from] StepError),
-    /// Output.
-    #[error(transparent)]
-    Io(#[from] crate::io::atomic::IoError),
-    /// Output directory.
-    #[error("output directory {path}: {msg}")]
-    OutDir {
-        /// Path.
-        path: String,
-        /// Message.
-        msg: String,
-    },
-    /// Checkpoint.
-    #[error(transparent)]
-    Checkpoint(#[from] checkpoint::CheckpointError),
-    /// The GPU backend could not be set up.
-    #[error("GPU backend: {0}")]
-    Gpu(String),
-    /// A run inside a study did not complete.
-    #[error("study run in {dir} did not complete: {status}")]
-    StudyRun {
-        /// Its directory.
-        dir: String,
-        /// Its status.
-        status: String,
-    },
-}
-
-/// Picks the assembly backend (`--backend auto|gpu|cpu`) and installs the GPU kernels in
-/// the stepper when chosen. `auto` takes a real GPU if one exists and otherwise keeps the
-/// CPU twin (a software adapter such as lavapipe is slower than the twin), with a notice.
-fn choose_backend(
-    config: &RunConfig,
-    surface: &Surface,
-    stepper: &mut Stepper,
-    notices: &mut Vec<String>,
-) -> Result<String, RunError> {
-    use crate::gpu::{GpuAssembler, GpuContext, Precision};
-    let gpu_err = |e: crate::gpu::GpuError| RunError::Gpu(e.to_string());
-    use config::{BackendChoice, PrecisionChoice};
-    let want_f64 = config.precision != PrecisionChoice::F32;
-    let open = |want: bool| GpuContext::new(config.adapter.as_deref(), want);
-    match config.backend {
-        BackendChoice::Cpu => Ok("cpu".into()),
-        mode => {
-            let ctx = match open(want_f64) {
-                Ok(c) => c,
-                Err(e) if mode == BackendChoice::Auto => {
-                    notices.push(format!(
-                        "no usable GPU adapter ({e}); assembling on the CPU twin"
-                    ));
-                    return Ok("cpu".into());
-                }
-                Err(crate::gpu::GpuError::NoF64 { adapter })
-                    if config.precision == PrecisionChoice::Auto =>
-                {
-                    notices.push(format!(
-                        "adapter {adapter} has no f64: using f32 element kernels (element matrices to ~1e-6 relative, above a k = 3 study's errors)"
-                    ));
-                    open(false).map_err(gpu_err)?
-                }
-                Err(e) => return Err(gpu_err(e)),
-            };
-            if mode == BackendChoice::Auto && ctx.adapter().device_type == "Cpu" {
-                notices.push(format!(
-                    "only a software adapter ({}) found: assembling on the CPU twin, which is faster here (use --backend gpu to force it)",
-                    ctx.adapter_name()
-                ));
-                return Ok("cpu".into());
-            }
-            let precision = if ctx.has_f64() && want_f64 {
-                Precision::F64
-            } else {
-                Precision::F32
-            };
-            if precision == Precision::F32 {
-                notices.push(
-                    "f32 element kernels: element matrices accurate to ~1e-6 relative".into(),
-                );
-            }
-            let asm = GpuAssembler::for_surface(&ctx, surface, precision).map_err(gpu_err)?;
-            notices.push(format!(
-                "GPU assembly on {} ({})",
-                ctx.adapter(),
-                precision.name()
-            ));
-            stepper.use_element_loop(Box::new(asm));
-            Ok("gpu".into())
-        }
-    }
-}
-
-/// The solver configuration of a resolved run configuration.
-pub fn solver_config(config: &RunConfig) -> Result<crate::solve::SolverConfig, RunError> {
-    Ok(crate::solve::SolverConfig {
-        kind: config.solver,
-        reuse: config.reuse_lu.then(crate::solve::ReuseOptions::default),
-        pivot_threshold: None,
-    })
-}
-
-/// Wall-time split of a run.
-#[derive(Clone, Copy, Debug, Default, Serialize, serde::Deserialize)]
-pub struct Seconds {
-    /// Element kernels and scatter.
-    pub assembly: f64,
-    /// Numeric LU.
-    pub factorization: f64,
-    /// Triangular solves.
-    pub solve: f64,
-    /// Everything else (diagnostics, output, mesh update).
-    pub other: f64,
-}
-
-/// Running extrema kept for the summary (and carried through checkpoints).
-#[derive(Clone, Copy, Debug, Default, Serialize, serde::Deserialize)]
-pub struct Extrema {
-    /// max_t ‖div_P u‖.
-    pub e_div: f64,
-    /// max over steps ≥ 2 of ‖div_P u‖ (first step left out, method §9).
-    pub e_div_after_first: f64,
-    /// max ΔA.
-    pub e_area: f64,
-    /// max ΔV.
-    pub e_volume: f64,
-    /// max q_S.
-    pub q_s_max: f64,
-    /// max |Φ(λ)| / ∫|u|.
-    pub phi_max: f64,
-    /// max |X − X⁰| at nodes.
-    pub max_displacement: f64,
-    /// Steps where the λ guard held λ = 0.
-    pub lambda_guarded_steps: usize,
-    /// Wall seconds.
-    pub seconds: Seconds,
-    /// Last E_total (energy guard).
-    pub last_e_total: f64,
-    /// Steps rejected by adaptive stepping.
-    #[serde(default)]
-    pub rejected_steps: usize,
-    /// Smallest τ of an accepted step.
-    #[serde(default)]
-    pub tau_min_used: f64,
-}
-
-/// summary.json.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    /// Scene.
-    pub scenario: String,
-    /// Mesh.
-    pub mesh: String,
-    /// k.
-    pub order: usize,
-    /// Triangles.
-    pub triangles: usize,
-    /// P_k nodes.
-    pub nodes: usize,
-    /// Unknowns.
-    pub dofs: usize,
-    /// Steps taken.
-    pub steps: usize,
-    /// End time reached.
-    pub t_end: f64,
-    /// τ.
-    pub tau: f64,
-    /// Re.
-    pub re: f64,
-    /// Be.
-    pub be: f64,
-    /// Constraint on.
-    pub volume_constraint: bool,
-    /// D of the rate form of BGN (`--mesh-diffusivity`); null: the paper's (K).
-    pub mesh_diffusivity: Option<f64>,
-    /// |S(0)|.
-    pub area0: f64,
-    /// |Ω(0)|.
-    pub volume0: f64,
-    /// max_t ‖div_P u‖.
-    pub e_div: f64,
-    /// The same without the first step.
-    pub e_div_without_first_step: f64,
-    /// max ΔA.
-    pub e_area: f64,
-    /// max ΔV.
-    pub e_volume: f64,
-    /// Final E_H.
-    pub e_helfrich_final: f64,
-    /// Final E_kin.
-    pub e_kinetic_final: f64,
-    /// Final E_total.
-    pub e_total_final: f64,
-    /// Final ω.
-    pub omega_final: f64,
-    /// Final r_S.
-    pub aspect_ratio_final: f64,
-    /// |L_z(T) − L_z(0)|.
-    pub l_z_drift: f64,
-    /// max q_S.
-    pub q_s_max: f64,
-    /// max |Φ(λ)|/∫|u|.
-    pub phi_max: f64,
-    /// Steps with λ held at 0 by the guard.
-    pub lambda_guarded_steps: usize,
-    /// Steps rejected and retried with τ/2 (adaptive runs).
-    pub rejected_steps: usize,
-    /// Smallest τ used.
-    pub tau_min_used: f64,
-    /// Final |∫ u| (linear momentum).
-    pub momentum_final: f64,
-    /// max |X − X⁰|.
-    pub max_displacement: f64,
-    /// Wall seconds.
-    pub wall_seconds: f64,
-    /// Split.
-    pub seconds: Seconds,
-    /// Assembly backend.
-    pub backend: String,
-    /// Adapter name (GPU backend) or "cpu".
-    pub adapter: String,
-    /// Precision.
-    pub precision: String,
-    /// Linear solver.
-    pub solver: String,
-    /// Numeric factorizations done (fewer than steps with LU reuse).
-    pub factorizations: usize,
-    /// Killing residuals r₀…r₃ at the final state (killing scene only).
-    pub killing_residuals: Option<crate::scheme::killing::KillingResiduals>,
-    /// Spread (max − min) of ω over the last quarter of the run.
-    pub omega_spread_last_quarter: f64,
-    /// "completed", "interrupted", or "stopped: …".
-    pub status: String,
-}
 
 /// What the progress reporter is told after every step.
 pub struct Progress<'a> {
@@ -314,6 +74,20 @@ pub struct Run {
     backend: String,
 }
 
+/// What a new and a resumed run both build for a surface: the stepper with its solver and
+/// the element loop of the backend choice, with that choice's name and notices.
+fn machinery(
+    config: &RunConfig,
+    surface: &Surface,
+    params: crate::scheme::step::StepParams,
+) -> Result<(Stepper, String, Vec<String>), RunError> {
+    let mut stepper =
+        Stepper::with_solver(surface, params, solver_config(config)?).map_err(StepError::from)?;
+    let mut notices = Vec::new();
+    let backend = choose_backend(config, surface, &mut stepper, &mut notices)?;
+    Ok((stepper, backend, notices))
+}
+
 impl Run {
     /// Sets up a new run in `config.out` (created; must be empty of a previous run).
     pub fn new(config: RunConfig, interrupt: Arc<AtomicBool>) -> Result<Self, RunError> {
@@ -340,10 +114,7 @@ impl Run {
             ..Default::default()
         };
         state.lambda = 0.0;
-        let mut stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
-            .map_err(StepError::from)?;
-        let mut notices = Vec::new();
-        let backend = choose_backend(&config, &surface, &mut stepper, &mut notices)?;
+        let (mut stepper, backend, mut notices) = machinery(&config, &surface, params)?;
         // Shape relaxation (--relax): the interpolated nodes carry discrete-curvature noise of
         // size h^{k−1}, which the bending force turns into a mesh-scale flow in step 1 (method
         // §9; measured: without bending the step-1 kick is gone). Pseudo-steps with u reset to
@@ -428,11 +199,8 @@ impl Run {
         surface.nodes = ck.nodes.clone();
         let params = config.step_params();
         let re_el = ReferenceElement::new(config.order);
-        let mut stepper = Stepper::with_solver(&surface, params, solver_config(&config)?)
-            .map_err(StepError::from)?;
+        let (mut stepper, backend, notices) = machinery(&config, &surface, params)?;
         stepper.params.tau = ck.tau;
-        let mut notices = Vec::new();
-        let backend = choose_backend(&config, &surface, &mut stepper, &mut notices)?;
         let diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
             .map_err(StepError::from)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -635,171 +403,6 @@ impl Run {
         let text = serde_json::to_string_pretty(&s).unwrap_or_default();
         crate::io::atomic::write_atomic(&self.config.out.join("summary.json"), text.as_bytes())?;
         Ok(s)
-    }
-
-    fn account(&mut self, r: &StepReport) {
-        let e = &mut self.extrema;
-        let d = &self.diag;
-        let d0 = &self.diag0;
-        e.e_div = e.e_div.max(r.div_error);
-        if self.state.step >= 2 {
-            e.e_div_after_first = e.e_div_after_first.max(r.div_error);
-        }
-        e.e_area = e.e_area.max(((d.area - d0.area) / d0.area).abs());
-        e.e_volume = e.e_volume.max(((d.volume - d0.volume) / d0.volume).abs());
-        e.q_s_max = e.q_s_max.max(d.q_s);
-        if r.u_l1 > 0.0 {
-            e.phi_max = e.phi_max.max(r.phi / r.u_l1);
-        }
-        if r.lambda_guarded {
-            e.lambda_guarded_steps += 1;
-        }
-        e.last_e_total = d.e_total;
-        let disp = self
-            .surface
-            .nodes
-            .iter()
-            .zip(&self.nodes0)
-            .map(|(a, b)| norm([a[0] - b[0], a[1] - b[1], a[2] - b[2]]))
-            .fold(0.0, f64::max);
-        e.max_displacement = e.max_displacement.max(disp);
-        let tau = self.stepper.params.tau;
-        e.tau_min_used = if e.tau_min_used > 0.0 {
-            e.tau_min_used.min(tau)
-        } else {
-            tau
-        };
-        e.seconds.assembly += r.seconds[0];
-        e.seconds.factorization += r.seconds[1];
-        e.seconds.solve += r.seconds[2];
-        e.seconds.other += r.seconds[3];
-    }
-
-    /// The stability guard (checked every step). Updates `self.diag` on success.
-    fn guard(&mut self, r: &StepReport) -> Result<(), String> {
-        let finite = |v: &[Vec3]| v.iter().flatten().all(|x| x.is_finite());
-        if !finite(&self.state.u) || !finite(&self.state.y) || !finite(&self.surface.nodes) {
-            return Err("non-finite velocity or mesh update".into());
-        }
-        if !self
-            .state
-            .h
-            .iter()
-            .chain(&self.state.p)
-            .all(|x| x.is_finite())
-            || !r.lambda.is_finite()
-        {
-            return Err("non-finite mean curvature, pressure or λ".into());
-        }
-        let d = match diagnostics(
-            &self.surface,
-            &self.re_el,
-            &self.state,
-            self.config.re,
-            self.config.be,
-        ) {
-            Ok(d) => d,
-            Err(e) => {
-                return Err(format!(
-                    "inverted element {} after the mesh update (√g ≤ 0)",
-                    e.element
-                ))
-            }
-        };
-        let c = &self.config;
-        let d0 = &self.diag0;
-        if d.min_sqrt_g < 1e-6 * d0.min_sqrt_g {
-            let (e, x) = d.min_sqrt_g_at;
-            return Err(format!(
-                "collapsed element {e} near ({:.4}, {:.4}, {:.4}): min √g = {:e} (initial {:e})",
-                x[0], x[1], x[2], d.min_sqrt_g, d0.min_sqrt_g
-            ));
-        }
-        let da = ((d.area - d0.area) / d0.area).abs();
-        if da.is_nan() || da > c.max_d_area {
-            return Err(format!("ΔA = {da:e} beyond the bound {}", c.max_d_area));
-        }
-        let dv = ((d.volume - d0.volume) / d0.volume).abs();
-        if dv.is_nan() || dv > c.max_d_volume {
-            return Err(format!("ΔV = {dv:e} beyond the bound {}", c.max_d_volume));
-        }
-        if d.q_s.is_nan() || d.q_s > c.max_q_s {
-            return Err(format!("q_S = {} beyond the bound {}", d.q_s, c.max_q_s));
-        }
-        let prev = self.extrema.last_e_total;
-        if d.e_total.is_nan() || d.e_total > prev * (1.0 + c.max_energy_growth) + 1e-12 {
-            return Err(format!(
-                "E_total grew from {prev:e} to {:e} in one step (bound {} relative)",
-                d.e_total, c.max_energy_growth
-            ));
-        }
-        self.diag = d;
-        Ok(())
-    }
-
-    /// The summary of the run so far.
-    pub fn summary(&self, status: String) -> Summary {
-        let d = &self.diag;
-        let e = &self.extrema;
-        Summary {
-            scenario: self.config.scenario.name().into(),
-            mesh: self.config.mesh.clone(),
-            order: self.config.order,
-            triangles: self.surface.n_cells(),
-            nodes: self.surface.velocity.n_nodes,
-            dofs: self.stepper.n_unknowns(),
-            steps: self.state.step,
-            t_end: self.state.t,
-            tau: self.config.tau,
-            re: self.config.re,
-            be: self.config.be,
-            volume_constraint: self.config.volume_constraint,
-            mesh_diffusivity: self.config.mesh_diffusivity,
-            area0: self.diag0.area,
-            volume0: self.diag0.volume,
-            e_div: e.e_div,
-            e_div_without_first_step: e.e_div_after_first,
-            e_area: e.e_area,
-            e_volume: e.e_volume,
-            e_helfrich_final: d.e_helfrich,
-            e_kinetic_final: d.e_kinetic,
-            e_total_final: d.e_total,
-            omega_final: d.omega,
-            aspect_ratio_final: d.aspect_ratio,
-            l_z_drift: (d.l_z - self.diag0.l_z).abs(),
-            q_s_max: e.q_s_max,
-            phi_max: e.phi_max,
-            lambda_guarded_steps: e.lambda_guarded_steps,
-            rejected_steps: e.rejected_steps,
-            tau_min_used: if e.tau_min_used > 0.0 {
-                e.tau_min_used
-            } else {
-                self.config.tau
-            },
-            momentum_final: norm(d.momentum),
-            max_displacement: e.max_displacement,
-            wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
-            seconds: e.seconds,
-            backend: self.backend.clone(),
-            adapter: self
-                .stepper
-                .gpu_info()
-                .map_or_else(|| "cpu".to_string(), |g| g.0),
-            precision: self.stepper.gpu_info().map_or("f64", |g| g.1).to_string(),
-            solver: format!(
-                "{}{}",
-                self.config.solver,
-                if self.config.reuse_lu {
-                    " + GMRES reuse of the last LU"
-                } else {
-                    ""
-                }
-            ),
-            factorizations: self.stepper.solver_stats().factorizations,
-            killing_residuals: None,
-            omega_spread_last_quarter: 0.0,
-            status,
-        }
     }
 
     /// Output directory.

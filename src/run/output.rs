@@ -1,6 +1,6 @@
 //! Per-run output: diagnostics.csv (one flushed row per step), VTU frames + surface.pvd.
 
-use crate::fe::geometry::{point_geometry, ReferenceElement, Vec3};
+use crate::fe::geometry::{ReferenceElement, Vec3};
 use crate::io::atomic::{write_atomic, IoError};
 use crate::io::vtu::{write_vtu, LagrangeSurface, PvdWriter, VtuField};
 use crate::mesh::Surface;
@@ -291,35 +291,10 @@ struct FrameFields {
     nu: Vec<f64>,
 }
 
-/// Unit nodal normals of the P_k nodes: the average of the normals of the elements that
-/// share the node (the normal itself is discontinuous across element edges, method §3).
-pub fn nodal_normals(surface: &Surface, re: &ReferenceElement) -> Vec<Vec3> {
-    let n = surface.velocity.n_nodes;
-    let mut nsum = vec![[0.0; 3]; n];
-    let evals: Vec<_> = re.basis.nodes().iter().map(|&x| re.basis.eval(x)).collect();
-    let mut nodes = Vec::new();
-    for e in 0..surface.n_cells() {
-        surface.cell_nodes(e, &mut nodes);
-        for (l, &g) in surface.velocity.cell(e).iter().enumerate() {
-            if let Some(geo) = point_geometry(&evals[l], &nodes, 1.0) {
-                for c in 0..3 {
-                    nsum[g][c] += geo.normal[c];
-                }
-            }
-        }
-    }
-    nsum.iter()
-        .map(|v| {
-            let m = crate::fe::geometry::norm(*v).max(f64::MIN_POSITIVE);
-            [v[0] / m, v[1] / m, v[2] / m]
-        })
-        .collect()
-}
-
 /// Nodal normals and the pressure interpolated to the P_k nodes.
 fn frame_fields(surface: &Surface, re: &ReferenceElement, state: &State) -> FrameFields {
     let n = surface.velocity.n_nodes;
-    let normals = nodal_normals(surface, re);
+    let normals = crate::measure::nodal_normals(surface, re);
     let mut psum = vec![0.0; n];
     let mut count = vec![0.0f64; n];
     let ref_nodes = re.basis.nodes().to_vec();

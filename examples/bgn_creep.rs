@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut s, _) = load_surface(mesh, k)?;
     let re = ReferenceElement::new(k);
     println!("# {mesh}, k = {k}, h = {:.4}, {form:?}", s.mesh_size());
-    let area0 = fds_gpu::scheme::step::surface_area(&s, &re);
+    let area0 = fds_gpu::measure::surface_area(&s, &re);
     println!("sweep,max_abs_y,area_change,q_s");
     for it in 0..sweeps {
         let (_, y) = bgn_system_with(&s, &re, form, 0.0)?;
@@ -40,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|d| (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt())
             .fold(0.0, f64::max);
         if it % 25 == 0 || it + 1 == sweeps || m < 1e-13 {
-            let da = fds_gpu::scheme::step::surface_area(&s, &re) / area0 - 1.0;
+            let da = fds_gpu::measure::surface_area(&s, &re) / area0 - 1.0;
             println!("{it},{m:e},{da:e},{:.4}", s.edge_stats().1);
         }
         if m < 1e-13 {

@@ -1,6 +1,7 @@
 //! Prints the unit-sphere geometry errors and EOCs for k = 1, 2, 3 (a newcomer's first look
 //! at the curved elements). Run: `cargo run --release --example geometry_study`.
-use fds_gpu::verify::geometry::{eoc, sphere_level};
+use fds_gpu::measure::eoc;
+use fds_gpu::verify::geometry::sphere_level;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     for k in 1..=3 {

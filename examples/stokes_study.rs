@@ -1,7 +1,7 @@
 //! Stationary surface Stokes on the unit sphere with the manufactured solution
 //! (docs/manufactured-solution.md): errors and EOCs for k = 2, 3.
 //! Run: `cargo run --release --example stokes_study`.
-use fds_gpu::verify::geometry::eoc;
+use fds_gpu::measure::eoc;
 use fds_gpu::verify::stokes::stokes_level_with;
 
 fn main() -> anyhow::Result<()> {

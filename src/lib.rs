@@ -16,6 +16,7 @@ pub mod assembly;
 pub mod fe;
 pub mod gpu;
 pub mod io;
+pub mod measure;
 pub mod mesh;
 pub mod run;
 pub mod scene;

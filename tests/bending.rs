@@ -4,8 +4,8 @@
 //! L², and F(W) = ∫(−Δ_S H − βH) ν·W after integration by parts), with the 0.3
 //! allowance. A wrong sign, a missing β term or a wrong ∇_S(ν·φ) leaves an O(1) gap (EOC 0).
 
+use fds_gpu::measure::eoc;
 use fds_gpu::verify::bending::bending_variation;
-use fds_gpu::verify::geometry::eoc;
 
 fn check(k: usize, levels: [usize; 2]) {
     let v: Vec<_> = levels

@@ -3,7 +3,8 @@
 //! perturbed sphere against its exact mean curvature), each with the
 //! issue's 0.3 allowance, measured on the asymptotic EOC (levels 3→4).
 
-use fds_gpu::verify::geometry::{eoc, perturbed_level, perturbed_sphere_exact, sphere_level};
+use fds_gpu::measure::eoc;
+use fds_gpu::verify::geometry::{perturbed_level, perturbed_sphere_exact, sphere_level};
 
 #[test]
 fn unit_sphere_rates() {

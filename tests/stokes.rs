@@ -10,7 +10,7 @@
 //! controlled only in L², and the P_k normal is one order short); docs/results/stokes.md quotes the
 //! measured table from `fds-gpu verify stokes`.
 
-use fds_gpu::verify::geometry::eoc;
+use fds_gpu::measure::eoc;
 use fds_gpu::verify::stokes::stokes_level;
 
 #[test]

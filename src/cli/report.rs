@@ -14,7 +14,7 @@ pub fn mesh_info(spec: &str, order: usize, json: bool) -> Result<()> {
     let (mesh, report, exact) = load_flat(spec)?;
     let s = Surface::new(spec, mesh, order, exact);
     let re = ReferenceElement::new(order);
-    let (area, volume) = verify::geometry::area_volume(&s, &re)
+    let (area, volume) = fds_gpu::measure::area_volume(&s, &re)
         .ok_or_else(|| anyhow::anyhow!("{spec}: a curved element is inverted"))?;
     let (h, q_s, q_t) = s.edge_stats();
     let v_red = 6.0 * std::f64::consts::PI.sqrt() * volume / area.powf(1.5);
@@ -66,7 +66,7 @@ pub fn parse_levels(s: &str) -> Result<(usize, usize)> {
 
 pub fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Result<()> {
     let (a, b) = parse_levels(levels)?;
-    let eoc = verify::geometry::eoc;
+    let eoc = fds_gpu::measure::eoc;
     match what {
         VerifyKind::Geometry => {
             if !(1..=3).contains(&k) {

@@ -14,7 +14,7 @@
 //! Which parser reads what (one file per format under `src/mesh/formats/`):
 //! * OFF: hand-written (`formats/off.rs`). There is no maintained OFF crate, and the format
 //!   is a dozen lines of parsing; writing it ourselves gives line numbers in every message.
-//! * OBJ: hand-written (`formats/obj.rs`), although `tobj` is a dependency. `tobj` (without
+//! * OBJ: hand-written (`formats/obj.rs`) rather than with the `tobj` crate. `tobj` (without
 //!   its `use_f64` feature, which this crate does not enable) stores positions as `f32`,
 //!   loses the global vertex numbering across `o`/`g` groups (every group is re-indexed, so
 //!   a duplicate vertex could no longer be told from a shared one), reports no line numbers,

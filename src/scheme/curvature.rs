@@ -1,8 +1,9 @@
-//! The discrete mean curvature with Y = 0 (SPEC §6, issue item 5):
+//! The discrete mean curvature with Y = 0 (method §6, issue item 5):
 //! the vector curvature κ ∈ V_k³ from (κ, Z) = −(∇_S X, ∇_S Z) (so κ ≈ Δ_S X = H ν),
 //! then H ∈ V_k as the L² projection of κ·ν (ν is discontinuous, so it is taken
 //! element-wise inside the integral).
 
+use crate::assembly::layout::FIELDS;
 use crate::assembly::scalar::{assemble_scalar, DegenerateElement, ScalarMatrices};
 use crate::fe::geometry::{ElementGeometry, ReferenceElement};
 use crate::mesh::Surface;
@@ -77,7 +78,7 @@ pub fn mean_curvature_with(
     Ok(rhs)
 }
 
-/// The mean curvature of the scheme itself at t = 0: (N) and (K) of SPEC §5 with u = 0, i.e.
+/// The mean curvature of the scheme itself at t = 0: (N) and (K) of method §5 with u = 0, i.e.
 /// find H ∈ V_k and a tangential Y ∈ V_k³ with (Y·ν, h) = 0 and
 /// Σ_i (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) = −Σ_i (∇_S X_i, ∇_S Z_i).
 /// This is the H that the first step would return for τ → 0, so E_H(0) computed from it is
@@ -96,7 +97,7 @@ pub fn bgn_mean_curvature(
 /// How the products (H ν, Z) of (K) and (Y·ν, h) of (N) are integrated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NormalForm {
-    /// As SPEC §5: consistent mass, the element normal ν at each quadrature point.
+    /// As method §5: consistent mass, the element normal ν at each quadrature point.
     Consistent,
     /// BGN's P1 structure carried to P_k, as an experiment: HRZ-lumped mass (the element
     /// mass diagonal scaled to the element area; positive for k = 2, 3, unlike row sums)
@@ -114,13 +115,21 @@ pub fn bgn_system(
 
 /// As [`bgn_system`], with the normal products integrated as `form` says and `drag` (Y, Z)
 /// added to (K) (the rate form of BGN with u = 0; 0 for the paper's (K)).
+///
+/// The entries are the time step's own: the element loop evaluates the step kernel with
+/// u^n = v^n = 0, τ = 1 (so its rate-form coefficient is `drag`) and Re = Be = ∞ (no
+/// viscous or bending part in the velocity rows), and the (N) and (K) blocks of H and Y are
+/// taken from it into a system of 4 unknowns per node (H, Y₀, Y₁, Y₂).
 pub fn bgn_system_with(
     surface: &Surface,
     re: &ReferenceElement,
     form: NormalForm,
     drag: f64,
 ) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
+    use crate::assembly::element_loop::{CpuElementLoop, ElementLoop, ElementLoopError};
+    use crate::assembly::layout::{field, pair, PAIR_ENTRIES, PAIR_TABLE};
     use crate::assembly::pattern::Pattern;
+    use crate::assembly::step::{KernelParams, StepLayout};
     let nl = re.n_nodes();
     let nd = 4 * nl;
     let n = 4 * surface.velocity.n_nodes;
@@ -130,42 +139,69 @@ pub fn bgn_system_with(
     });
     let normals = match form {
         NormalForm::Consistent => Vec::new(),
-        NormalForm::LumpedNodal => crate::run::output::nodal_normals(surface, re),
+        NormalForm::LumpedNodal => crate::measure::nodal_normals(surface, re),
+    };
+    let mut elements = CpuElementLoop::new(re, &surface.velocity.cells);
+    let rest = vec![[0.0; 3]; surface.velocity.n_nodes];
+    let params = KernelParams {
+        tau: 1.0,
+        re: f64::INFINITY,
+        be: f64::INFINITY,
+        convection: false,
+        mesh_drag: drag,
+    };
+    elements
+        .evaluate(&surface.nodes, &rest, &rest, params)
+        .map_err(|e| match e {
+            ElementLoopError::Degenerate(d) => CurvatureError::Degenerate(d),
+            ElementLoopError::Gpu(m) => CurvatureError::Solve(SolveError::Numeric(m)),
+        })?;
+    let layout = StepLayout::new(re);
+    let (lm, ld) = (layout.len(), layout.local_dofs());
+    // H and Y_i of the step's node unknowns → 0 and 1 + i here; u has no place (u = 0).
+    let local = |f: usize| match f {
+        field::H => Some(0),
+        f if f >= field::Y => Some(1 + f - field::Y),
+        _ => None,
     };
     let mut ev = vec![0.0; surface.n_cells() * nd * nd];
     let mut rhs = vec![0.0; n];
-    let mut nodes = Vec::new();
-    let mut diag = vec![0.0; nl];
     for e in 0..surface.n_cells() {
-        surface.cell_nodes(e, &mut nodes);
-        let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
+        let step = &elements.element_matrix()[e * lm..(e + 1) * lm];
+        let load = &elements.element_rhs()[e * ld..(e + 1) * ld];
         let a = &mut ev[e * nd * nd..(e + 1) * nd * nd];
-        diag.fill(0.0);
-        for (q, g) in geo.points.iter().enumerate() {
-            let phi = &re.evals[q].values;
-            for ta in 0..nl {
-                diag[ta] += g.da * phi[ta] * phi[ta];
-                for tb in 0..nl {
-                    let m = g.da * phi[ta] * phi[tb];
-                    let s = g.da * crate::fe::geometry::dot(g.grads[ta], g.grads[tb]);
-                    for i in 0..3 {
-                        // (N) row H_a, column Y_i b; (K) row Y_i a, columns H b and Y_i b.
-                        if form == NormalForm::Consistent {
-                            a[(4 * ta) * nd + 4 * tb + 1 + i] += m * g.normal[i];
-                            a[(4 * ta + 1 + i) * nd + 4 * tb] += m * g.normal[i];
-                        }
-                        a[(4 * ta + 1 + i) * nd + 4 * tb + 1 + i] += s + drag * m;
+        for ta in 0..nl {
+            for tb in 0..nl {
+                let entries =
+                    &step[(ta * nl + tb) * PAIR_ENTRIES..(ta * nl + tb + 1) * PAIR_ENTRIES];
+                for (entry, &v) in PAIR_TABLE.iter().zip(entries) {
+                    let (fr, fc) = entry.fields();
+                    let (Some(r), Some(c)) = (local(fr), local(fc)) else {
+                        continue;
+                    };
+                    // The lumped form replaces the ν products (N), (K) by nodal ones below.
+                    if form == NormalForm::LumpedNodal && (r == 0 || c == 0) {
+                        continue;
                     }
+                    a[(4 * ta + r) * nd + 4 * tb + c] += v;
                 }
-                for i in 0..3 {
-                    rhs[dof(e, 4 * ta + 1 + i)] -= g.da * g.grads[ta][i];
-                }
+            }
+            for i in 0..3 {
+                rhs[dof(e, 4 * ta + 1 + i)] += load[FIELDS * ta + field::Y + i];
             }
         }
         if form == NormalForm::LumpedNodal {
-            let scale = geo.area() / diag.iter().sum::<f64>();
+            // HRZ lumping: the mass diagonal (the u₀–u₀ entries, pure mass with Re = ∞),
+            // scaled to the element area (the sum of all mass entries).
+            let mass = |ta: usize, tb: usize| step[(ta * nl + tb) * PAIR_ENTRIES + pair::UU[0][0]];
+            let area: f64 = (0..nl)
+                .flat_map(|ta| (0..nl).map(move |tb| (ta, tb)))
+                .map(|(ta, tb)| mass(ta, tb))
+                .sum();
+            let diag: f64 = (0..nl).map(|ta| mass(ta, ta)).sum();
+            let scale = area / diag;
             for (ta, &g) in surface.velocity.cell(e).iter().enumerate() {
-                let m = diag[ta] * scale;
+                let m = mass(ta, ta) * scale;
                 for i in 0..3 {
                     a[(4 * ta) * nd + 4 * ta + 1 + i] += m * normals[g][i];
                     a[(4 * ta + 1 + i) * nd + 4 * ta] += m * normals[g][i];
@@ -191,7 +227,7 @@ pub fn bgn_system_with(
 /// Moves the nodes `sweeps` times by the BGN redistribution Y of [`bgn_system`] (a
 /// tangential reparametrization), projecting back onto the exact surface when it is known
 /// and `project` is set, so a run can start from a mesh in BGN equilibrium instead of
-/// paying the first-step kick of SPEC §9. Without projection the nodes stay on the
+/// paying the first-step kick of method §9. Without projection the nodes stay on the
 /// discrete surface, where the sweeps converge (slowly) to the scheme's own equilibrium.
 pub fn redistribute(
     surface: &mut Surface,

@@ -306,7 +306,7 @@ impl Stepper {
         if p.volume_constraint {
             let phid = dotw(&self.rhs[n..2 * n]);
             report.phi_delta = phid;
-            let area = surface_area(surface, &self.re);
+            let area = crate::measure::surface_area(surface, &self.re);
             if phid.abs() < LAMBDA_GUARD_EPS * p.tau * area {
                 report.lambda_guarded = true;
             } else {
@@ -352,21 +352,6 @@ impl Stepper {
         ];
         Ok(report)
     }
-}
-
-/// |S| of the current surface (elements that fail to evaluate contribute nothing; the
-/// assembly has already rejected inverted elements).
-pub fn surface_area(surface: &Surface, re: &ReferenceElement) -> f64 {
-    // Collected, then summed in element order: a parallel reduction would round
-    // differently from run to run, and resumed runs must be bit-identical.
-    let parts: Vec<f64> = (0..surface.n_cells())
-        .into_par_iter()
-        .map_init(Vec::new, |nodes, e| {
-            surface.cell_nodes(e, nodes);
-            crate::fe::geometry::ElementGeometry::compute(re, nodes).map_or(0.0, |g| g.area())
-        })
-        .collect();
-    parts.iter().sum()
 }
 
 /// (‖div_P u‖_{L²}, ∫|u|) on the current surface.

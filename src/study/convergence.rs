@@ -4,8 +4,8 @@
 
 use super::run_one;
 use crate::io::plot::{loglog_plot, Series};
+use crate::measure::eoc;
 use crate::run::{RunError, RunOptions};
-use crate::verify::geometry::eoc;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;

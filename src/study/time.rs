@@ -62,7 +62,7 @@ impl<'a> TimeStudy<'a> {
 /// and the differences between neighbouring τ (E_H, E_kin, surface distance) to
 /// time_successive.csv.
 /// The BGN equation (K) moves unredistributed nodes tangentially to its equilibrium in the
-/// first step whatever τ is (SPEC §9); `redistribute` > 0 starts from a BGN-redistributed
+/// first step whatever τ is (method §9); `redistribute` > 0 starts from a BGN-redistributed
 /// mesh instead.
 pub fn time_convergence(
     study: &TimeStudy,
@@ -104,7 +104,7 @@ pub fn time_convergence(
             _ => run_state(&dir, opts, interrupt.clone())?,
         };
         if i + 1 == taus.len() {
-            ref_normals = crate::run::output::nodal_normals(&run.surface, &element);
+            ref_normals = crate::measure::nodal_normals(&run.surface, &element);
         }
         finals.push(Final {
             tau: s.tau,
@@ -146,7 +146,7 @@ pub fn time_convergence(
                 .collect(),
         )
     };
-    // BGN moves the nodes tangentially by amounts that depend on the step count (README),
+    // BGN moves the nodes tangentially by amounts that depend on the step count (docs/results/time-step.md),
     // and tangential node positions carry no physics; the normal part of the nodal
     // difference, (X − X_ref)·ν_ref, measures the shape (a tangential offset δ enters it
     // only at O(|δ|² κ)).

@@ -29,22 +29,6 @@ pub struct GeometryLevel {
     pub curvature_error: f64,
 }
 
-/// Area and volume of a curved surface, (1/3)∫ x·ν for the volume (method §6).
-pub fn area_volume(surface: &Surface, re: &ReferenceElement) -> Option<(f64, f64)> {
-    let mut a = 0.0;
-    let mut v = 0.0;
-    let mut nodes = Vec::new();
-    for e in 0..surface.n_cells() {
-        surface.cell_nodes(e, &mut nodes);
-        let geo = ElementGeometry::compute(re, &nodes)?;
-        for g in &geo.points {
-            a += g.da;
-            v += g.da * dot(g.x, g.normal) / 3.0;
-        }
-    }
-    Some((a, v))
-}
-
 /// Exact area and volume of the perturbed sphere, by a tensor Gauss–Legendre (polar angle ψ)
 /// × trapezoid (azimuth θ, spectrally accurate for periodic integrands) quadrature of the
 /// parametrization X(θ, ψ) = r(θ, ψ) X_S(θ, ψ) itself, with analytic derivatives:
@@ -228,7 +212,7 @@ pub fn perturbed_level(level: usize, k: usize, exact: (f64, f64)) -> Option<Geom
         Some(ExactSurface::PerturbedSphere),
     );
     let re = ReferenceElement::new(k);
-    let (a, v) = area_volume(&s, &re)?;
+    let (a, v) = crate::measure::area_volume(&s, &re)?;
     let curvature_error =
         discrete_curvature_error(&s, &re, perturbed_sphere_mean_curvature).ok()?;
     Some(GeometryLevel {
@@ -242,11 +226,4 @@ pub fn perturbed_level(level: usize, k: usize, exact: (f64, f64)) -> Option<Geom
         shape_error: f64::NAN,
         curvature_error,
     })
-}
-
-/// Experimental orders of convergence log(e_{i−1}/e_i)/log(h_{i−1}/h_i).
-pub fn eoc(h: &[f64], e: &[f64]) -> Vec<f64> {
-    (1..h.len())
-        .map(|i| (e[i - 1] / e[i]).ln() / (h[i - 1] / h[i]).ln())
-        .collect()
 }

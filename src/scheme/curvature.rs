@@ -20,6 +20,16 @@ pub enum CurvatureError {
     Solve(#[from] SolveError),
 }
 
+impl From<crate::assembly::element_loop::ElementLoopError> for CurvatureError {
+    fn from(e: crate::assembly::element_loop::ElementLoopError) -> Self {
+        use crate::assembly::element_loop::ElementLoopError;
+        match e {
+            ElementLoopError::Degenerate(d) => CurvatureError::Degenerate(d),
+            ElementLoopError::Gpu(m) => CurvatureError::Solve(SolveError::Numeric(m)),
+        }
+    }
+}
+
 /// Nodal values of the discrete mean curvature H (≈ −2 on the unit sphere).
 pub fn discrete_mean_curvature(
     surface: &Surface,
@@ -126,7 +136,7 @@ pub fn bgn_system_with(
     form: NormalForm,
     drag: f64,
 ) -> Result<(Vec<f64>, Vec<crate::fe::geometry::Vec3>), CurvatureError> {
-    use crate::assembly::element_loop::{CpuElementLoop, ElementLoop, ElementLoopError};
+    use crate::assembly::element_loop::{CpuElementLoop, ElementLoop};
     use crate::assembly::layout::{field, pair, PAIR_ENTRIES, PAIR_TABLE};
     use crate::assembly::pattern::Pattern;
     use crate::assembly::step::{KernelParams, StepLayout};
@@ -150,12 +160,7 @@ pub fn bgn_system_with(
         convection: false,
         mesh_drag: drag,
     };
-    elements
-        .evaluate(&surface.nodes, &rest, &rest, params)
-        .map_err(|e| match e {
-            ElementLoopError::Degenerate(d) => CurvatureError::Degenerate(d),
-            ElementLoopError::Gpu(m) => CurvatureError::Solve(SolveError::Numeric(m)),
-        })?;
+    elements.evaluate(&surface.nodes, &rest, &rest, params)?;
     let layout = StepLayout::new(re);
     let (lm, ld) = (layout.len(), layout.local_dofs());
     // H and Y_i of the step's node unknowns → 0 and 1 + i here; u has no place (u = 0).

@@ -7,7 +7,8 @@
 //! right side is read off the assembled element kernel (its u–H block is −(τ/Be) F), so
 //! a wrong sign, a missing β term or a wrong ∇_S(ν·φ) shows as a gap that does not shrink.
 
-use crate::assembly::step::{step_element, ElementOutput, KernelParams, StepLayout, FIELDS};
+use crate::assembly::element_loop::{CpuElementLoop, ElementLoop};
+use crate::assembly::step::{KernelParams, StepLayout, FIELDS};
 use crate::fe::geometry::{ReferenceElement, Vec3};
 use crate::mesh::builtin::{icosphere, ExactSurface};
 use crate::mesh::Surface;
@@ -69,31 +70,15 @@ pub fn bending_variation(level: usize, k: usize) -> Result<BendingVariation, Cur
     );
     let w: Vec<Vec3> = s.nodes.iter().map(|&x| test_field(x)).collect();
     let h = discrete_mean_curvature(&s, &re)?;
-    let (mut mat, mut rhs, mut rl) = (
-        vec![0.0; layout.len()],
-        vec![0.0; layout.local_dofs()],
-        vec![0.0; layout.local_dofs()],
-    );
+    // The step's own entries, from the element loop the stepper uses.
+    let mut elements = CpuElementLoop::new(&re, &s.velocity.cells);
+    let rest = vec![[0.0; 3]; s.velocity.n_nodes];
+    elements.evaluate(&s.nodes, &rest, &rest, params)?;
     let n_u = FIELDS * s.velocity.n_nodes;
-    let mut nodes = Vec::new();
+    let lm = layout.len();
     let mut wah = 0.0;
     for e in 0..s.n_cells() {
-        s.cell_nodes(e, &mut nodes);
-        let zero = vec![[0.0; 3]; nodes.len()];
-        step_element(
-            &re,
-            &layout,
-            &params,
-            e,
-            &nodes,
-            &zero,
-            &zero,
-            ElementOutput {
-                matrix: &mut mat,
-                rhs: &mut rhs,
-                rhs_lambda: &mut rl,
-            },
-        )?;
+        let mat = &elements.element_matrix()[e * lm..(e + 1) * lm];
         // Σ W_(i,c) A[(i,c),(j,H)] H_j over the u-rows (fields 0..3) and H-columns (field 3).
         for (l, &val) in mat.iter().enumerate() {
             let (r, c) = layout.entry(l);

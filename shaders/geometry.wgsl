@@ -3,7 +3,7 @@
 //
 // One invocation per (element, quadrature point) of the chunk. The invocation gathers the
 // element's P_k node positions X^n (and u^n, v^n) through the connectivity table and
-// writes one geometry record (layout GEO_* in common.wgsl), including the per-node
+// writes one geometry record (offsets GEO_*, generated from fds_gpu::gpu::layout::geo), including the per-node
 // products the element kernel would otherwise form once per node pair.
 
 @group(0) @binding(0) var<uniform> chunk: Chunk;

@@ -103,12 +103,7 @@ pub fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Resul
             for (i, l) in lv.iter().enumerate() {
                 print!("{:>5} {:>9.5} {:>7}", l.level, l.h, l.triangles);
                 for (c, e) in cols.iter().zip(&eocs) {
-                    let o = if i == 0 {
-                        "-".to_string()
-                    } else {
-                        format!("{:.2}", e[i - 1])
-                    };
-                    print!(" {:>10.3e} {:>5}", c[i], o);
+                    print!(" {:>10.3e} {:>5}", c[i], eoc_cell(e, i));
                 }
                 println!();
             }
@@ -119,13 +114,7 @@ pub fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Resul
             let eh: Vec<f64> = pv.iter().map(|l| l.curvature_error).collect();
             let (oa, ov, oh) = (eoc(&hp, &ea), eoc(&hp, &ev), eoc(&hp, &eh));
             for (i, l) in pv.iter().enumerate() {
-                let f = |e: &Vec<f64>| {
-                    if i == 0 {
-                        "-".to_string()
-                    } else {
-                        format!("{:.2}", e[i - 1])
-                    }
-                };
+                let f = |e: &Vec<f64>| eoc_cell(e, i);
                 println!(
                     "{:>5} {:>9.5} {:>7} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10} {:>5} {:>10} {:>5} {:>10.3e} {:>5}",
                     l.level,
@@ -170,13 +159,7 @@ pub fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Resul
                 "|divu-g|", "eoc", "|p-ph|", "eoc", "secs"
             );
             for (i, l) in lv.iter().enumerate() {
-                let f = |e: &Vec<f64>| {
-                    if i == 0 {
-                        "-".to_string()
-                    } else {
-                        format!("{:.2}", e[i - 1])
-                    }
-                };
+                let f = |e: &Vec<f64>| eoc_cell(e, i);
                 println!(
                     "{:>5} {:>9.5} {:>8} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>10.3e} {:>5} {:>8.2}",
                     l.level, l.h, l.dofs, eu[i], f(&ou), et[i], f(&ot), en[i], f(&on), ed[i], f(&od),
@@ -186,4 +169,13 @@ pub fn verify_cmd(what: VerifyKind, k: usize, levels: &str, json: bool) -> Resul
         }
     }
     Ok(())
+}
+
+/// The EOC column of table row `i` (`-` on the first row, which has no predecessor).
+fn eoc_cell(eoc: &[f64], i: usize) -> String {
+    if i == 0 {
+        "-".to_string()
+    } else {
+        format!("{:.2}", eoc[i - 1])
+    }
 }

@@ -126,6 +126,16 @@ pub struct ComposedSource {
 }
 
 impl ComposedSource {
+    /// `"file:line: "` of a naga source location (empty without one).
+    fn at(&self, location: Option<naga::SourceLocation>) -> String {
+        location
+            .map(|l| {
+                let (file, line) = self.locate(l.line_number as usize);
+                format!("{file}:{line}: ")
+            })
+            .unwrap_or_default()
+    }
+
     /// Maps a 1-based line of the composed text to (part name, line within the part).
     pub fn locate(&self, line: usize) -> (&'static str, usize) {
         let mut found = ("prelude", line);
@@ -160,28 +170,22 @@ pub fn compose(kernel: Kernel, precision: Precision, sizes: ElementSizes) -> Com
 /// The error text names the shader file and line, not the line of the composed text.
 pub fn validate(source: &ComposedSource) -> Result<naga::Module, String> {
     let module = naga::front::wgsl::parse_str(&source.text).map_err(|e| {
-        let at = e
-            .location(&source.text)
-            .map(|l| {
-                let (file, line) = source.locate(l.line_number as usize);
-                format!("{file}:{line}: ")
-            })
-            .unwrap_or_default();
-        format!("{at}{}", e.emit_to_string(&source.text))
+        format!(
+            "{}{}",
+            source.at(e.location(&source.text)),
+            e.emit_to_string(&source.text)
+        )
     })?;
     let mut validator = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::FLOAT64,
     );
     validator.validate(&module).map_err(|e| {
-        let at = e
-            .location(&source.text)
-            .map(|l| {
-                let (file, line) = source.locate(l.line_number as usize);
-                format!("{file}:{line}: ")
-            })
-            .unwrap_or_default();
-        format!("{at}{}", e.emit_to_string(&source.text))
+        format!(
+            "{}{}",
+            source.at(e.location(&source.text)),
+            e.emit_to_string(&source.text)
+        )
     })?;
     Ok(module)
 }

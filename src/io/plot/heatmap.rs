@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::axis::{lin_label, lin_ticks, value_label, with_coords, Axis, Ticked};
-use super::{min_max, pe, render_png, Area, Labels, WIDTH};
+use super::{chart_builder, min_max, pe, render_png, Area, Labels, WIDTH};
 use crate::io::atomic::IoError;
 
 /// Cell boundaries around the grid coordinates `c` (monotone), midway between
@@ -212,11 +212,7 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let mut chart = ChartBuilder::on(area)
-        .caption(labels.title, ("sans-serif", 28))
-        .margin(20)
-        .x_label_area_size(55)
-        .y_label_area_size(100)
+    let mut chart = chart_builder(area, labels.title)
         .build_cartesian_2d(xc, yc)
         .map_err(pe)?;
     let xfmt = |v: &f64| ax.label(*v);

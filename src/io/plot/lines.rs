@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::axis::{lin_range, log_range, with_coords, Axis};
-use super::{min_max, pe, prepare, render_png, Area, Labels, Prepared, Series};
+use super::{chart_builder, min_max, pe, prepare, render_png, Area, Labels, Prepared, Series};
 use crate::io::atomic::IoError;
 
 /// Line colours (the "tab10" palette: distinct, readable on white).
@@ -73,11 +73,7 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let mut chart = ChartBuilder::on(area)
-        .caption(labels.title, ("sans-serif", 28))
-        .margin(20)
-        .x_label_area_size(55)
-        .y_label_area_size(100)
+    let mut chart = chart_builder(area, labels.title)
         .build_cartesian_2d(xc, yc)
         .map_err(pe)?;
     let xfmt = |v: &f64| ax.label(*v);

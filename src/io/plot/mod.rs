@@ -87,6 +87,19 @@ fn pe<E: std::fmt::Display>(e: E) -> String {
 /// The drawing area type all plots draw on.
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
+/// The frame every line plot and heat map shares: title, margin, label areas.
+fn chart_builder<'a, 'b>(
+    area: &'a Area<'b>,
+    title: &str,
+) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
+    let mut b = ChartBuilder::on(area);
+    b.caption(title, ("sans-serif", 28))
+        .margin(20)
+        .x_label_area_size(55)
+        .y_label_area_size(100);
+    b
+}
+
 /// Renders a `WIDTH`×`HEIGHT` PNG at `path` via a temporary file and an atomic rename.
 fn render_png(
     path: &Path,

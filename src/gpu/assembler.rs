@@ -122,6 +122,85 @@ fn read_reals(bytes: &[u8], precision: Precision, out: &mut [f64]) {
 
 pub use crate::assembly::element_loop::relative_velocity;
 
+/// Elements per chunk: as many as the storage-binding limit, the dispatch limit and
+/// `max_chunk` allow, a multiple of [`CHUNK_QUANTUM`], no more than the mesh needs.
+fn chunk_capacity(
+    limits: &wgpu::Limits,
+    sizes: ElementSizes,
+    lm: usize,
+    ld: usize,
+    s: usize,
+    n_elements: usize,
+    max_chunk: usize,
+) -> Result<usize, GpuError> {
+    let stride = geo::stride(sizes.nl);
+    // Chunk capacity from the binding limit and the dispatch limit.
+    let max_bind = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
+    let per_element = (lm * s).max(sizes.nq * stride * s).max(ld * s) as u64;
+    let max_groups = limits.max_compute_workgroups_per_dimension as usize;
+    let by_bind = (max_bind / per_element) as usize;
+    // Element kernel: one workgroup per element; geometry: one invocation per point.
+    let by_dispatch = max_groups.min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
+    let mut capacity = by_bind.min(by_dispatch) / CHUNK_QUANTUM * CHUNK_QUANTUM;
+    capacity = capacity.min((max_chunk / CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
+    if capacity == 0 {
+        return Err(GpuError::TooLarge {
+            what: "one chunk of element output",
+            bytes: per_element * CHUNK_QUANTUM as u64,
+            limit: max_bind,
+        });
+    }
+    capacity = capacity.min(n_elements.div_ceil(CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
+    let align = u64::from(limits.min_storage_buffer_offset_alignment);
+    if !(capacity as u64 * 4).is_multiple_of(align) {
+        return Err(GpuError::Wgpu(format!(
+            "chunk offsets are not multiples of min_storage_buffer_offset_alignment = {align}"
+        )));
+    }
+    Ok(capacity)
+}
+
+/// The geometry and element pipelines of one instantiation (precision, element order),
+/// each from its composed source after naga validation.
+fn pipelines(
+    device: &wgpu::Device,
+    precision: Precision,
+    sizes: ElementSizes,
+) -> Result<(wgpu::ComputePipeline, wgpu::ComputePipeline), GpuError> {
+    let mut pipelines = Vec::with_capacity(2);
+    for kernel in Kernel::ALL {
+        let source = shaders::compose(kernel, precision, sizes);
+        shaders::validate(&source).map_err(|message| GpuError::Shader {
+            kernel: kernel.file_name(),
+            message,
+        })?;
+        let desc = wgpu::ShaderModuleDescriptor {
+            label: Some(kernel.file_name()),
+            source: wgpu::ShaderSource::Wgsl(source.text.into()),
+        };
+        let module = device.create_shader_module(desc);
+        pipelines.push(
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(kernel.entry_point()),
+                layout: None,
+                module: &module,
+                entry_point: Some(kernel.entry_point()),
+                compilation_options: Default::default(),
+                cache: None,
+            }),
+        );
+    }
+    let element_pipeline = pipelines
+        .pop()
+        .ok_or(GpuError::Wgpu("no pipeline".into()))?;
+    let geometry_pipeline = pipelines
+        .pop()
+        .ok_or(GpuError::Wgpu("no pipeline".into()))?;
+    Ok((geometry_pipeline, element_pipeline))
+}
+
 fn binding(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
     wgpu::BindGroupEntry {
         binding,
@@ -207,31 +286,10 @@ impl GpuAssembler {
         let s = precision.size();
         let stride = geo::stride(nl);
 
-        // Chunk capacity from the binding limit and the dispatch limit.
+        let capacity = chunk_capacity(&limits, sizes, lm, ld, s, n_elements, max_chunk)?;
         let max_bind = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);
-        let per_element = (lm * s).max(sizes.nq * stride * s).max(ld * s) as u64;
-        let max_groups = limits.max_compute_workgroups_per_dimension as usize;
-        let by_bind = (max_bind / per_element) as usize;
-        // Element kernel: one workgroup per element; geometry: one invocation per point.
-        let by_dispatch = max_groups.min(max_groups * GEOMETRY_WORKGROUP_SIZE as usize / sizes.nq);
-        let mut capacity = by_bind.min(by_dispatch) / CHUNK_QUANTUM * CHUNK_QUANTUM;
-        capacity = capacity.min((max_chunk / CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
-        if capacity == 0 {
-            return Err(GpuError::TooLarge {
-                what: "one chunk of element output",
-                bytes: per_element * CHUNK_QUANTUM as u64,
-                limit: max_bind,
-            });
-        }
-        capacity = capacity.min(n_elements.div_ceil(CHUNK_QUANTUM).max(1) * CHUNK_QUANTUM);
-        let align = u64::from(limits.min_storage_buffer_offset_alignment);
-        if !(capacity as u64 * 4).is_multiple_of(align) {
-            return Err(GpuError::Wgpu(format!(
-                "chunk offsets are not multiples of min_storage_buffer_offset_alignment = {align}"
-            )));
-        }
 
         let mat_bytes = (n_elements * lm * s) as u64;
         let rhs_bytes = (n_elements * ld * s) as u64;
@@ -261,35 +319,7 @@ impl GpuAssembler {
         let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
 
-        let mut pipelines = Vec::with_capacity(2);
-        for kernel in Kernel::ALL {
-            let source = shaders::compose(kernel, precision, sizes);
-            shaders::validate(&source).map_err(|message| GpuError::Shader {
-                kernel: kernel.file_name(),
-                message,
-            })?;
-            let desc = wgpu::ShaderModuleDescriptor {
-                label: Some(kernel.file_name()),
-                source: wgpu::ShaderSource::Wgsl(source.text.into()),
-            };
-            let module = device.create_shader_module(desc);
-            pipelines.push(
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(kernel.entry_point()),
-                    layout: None,
-                    module: &module,
-                    entry_point: Some(kernel.entry_point()),
-                    compilation_options: Default::default(),
-                    cache: None,
-                }),
-            );
-        }
-        let element_pipeline = pipelines
-            .pop()
-            .ok_or(GpuError::Wgpu("no pipeline".into()))?;
-        let geometry_pipeline = pipelines
-            .pop()
-            .ok_or(GpuError::Wgpu("no pipeline".into()))?;
+        let (geometry_pipeline, element_pipeline) = pipelines(&device, precision, sizes)?;
 
         let cells_u32: Vec<u32> = cells.iter().map(|&g| g as u32).collect();
         let cells_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {

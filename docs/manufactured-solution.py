@@ -13,7 +13,8 @@ What it does
          f = u - (2/Re) div_S sigma + grad_S p + p H nu,   H = -div_S nu  (computed, not assumed),
          g = div_P u.
   3. Restricts to S (rho = 1, |X| = 1) and reduces every polynomial modulo x0^2 + x1^2 + x2^2 - 1.
-  4. Compares with the closed forms of /work/shared/reference/manufactured-sphere.md section 3
+  4. Compares with the closed forms of the independently derived solution supplied with the
+     project brief (its section 3)
      (copied below verbatim) by reducing the difference modulo the sphere ideal.
   5. Prints the exact L2 norms (monomial integrals on S) and checks the normal-part identities
      nu . div_S sigma = sigma : B and nu . f = u_n + (2/Re) g - 2 p.

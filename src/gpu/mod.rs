@@ -34,6 +34,7 @@
 pub mod assembler;
 pub mod context;
 pub mod layout;
+mod setup;
 pub mod shaders;
 
 pub use assembler::{relative_velocity, GpuAssembler};

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::axis::{lin_label, lin_ticks, value_label, with_coords, Axis, Ticked};
-use super::{chart_builder, min_max, pe, render_png, Area, Labels, WIDTH};
+use super::{framed_chart, min_max, pe, render_png, Area, Labels, WIDTH};
 use crate::io::atomic::IoError;
 
 /// Cell boundaries around the grid coordinates `c` (monotone), midway between
@@ -212,22 +212,7 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let mut chart = chart_builder(area, labels.title)
-        .build_cartesian_2d(xc, yc)
-        .map_err(pe)?;
-    let xfmt = |v: &f64| ax.label(*v);
-    let yfmt = |v: &f64| ay.label(*v);
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(labels.x)
-        .y_desc(labels.y)
-        .x_label_formatter(&xfmt)
-        .y_label_formatter(&yfmt)
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 20))
-        .draw()
-        .map_err(pe)?;
+    let mut chart = framed_chart(area, labels, (ax, ay), (xc, yc), false)?;
     let grey = RGBColor(200, 200, 200);
     let color_of = |v: Option<f64>| match (v, g.scale) {
         (Some(v), Some(s)) if v.is_finite() => viridis(s.t(v)),

@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::axis::{lin_range, log_range, with_coords, Axis};
-use super::{chart_builder, min_max, pe, prepare, render_png, Area, Labels, Prepared, Series};
+use super::{framed_chart, min_max, pe, prepare, render_png, Area, Labels, Prepared, Series};
 use crate::io::atomic::IoError;
 
 /// Line colours (the "tab10" palette: distinct, readable on white).
@@ -73,21 +73,7 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let mut chart = chart_builder(area, labels.title)
-        .build_cartesian_2d(xc, yc)
-        .map_err(pe)?;
-    let xfmt = |v: &f64| ax.label(*v);
-    let yfmt = |v: &f64| ay.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc(labels.x)
-        .y_desc(labels.y)
-        .x_label_formatter(&xfmt)
-        .y_label_formatter(&yfmt)
-        .label_style(("sans-serif", 16))
-        .axis_desc_style(("sans-serif", 20))
-        .draw()
-        .map_err(pe)?;
+    let mut chart = framed_chart(area, labels, (ax, ay), (xc, yc), true)?;
 
     let mut any = false;
     for (i, s) in series.iter().enumerate() {

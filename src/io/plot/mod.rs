@@ -87,17 +87,41 @@ fn pe<E: std::fmt::Display>(e: E) -> String {
 /// The drawing area type all plots draw on.
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
-/// The frame every line plot and heat map shares: title, margin, label areas.
-fn chart_builder<'a, 'b>(
+/// The frame every line plot and heat map shares: title, margins, label areas, axis
+/// descriptions and tick labels (`grid`: draw the mesh lines), drawn on `area`.
+fn framed_chart<'a, 'b, X, Y>(
     area: &'a Area<'b>,
-    title: &str,
-) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
-    let mut b = ChartBuilder::on(area);
-    b.caption(title, ("sans-serif", 28))
+    labels: &Labels,
+    (ax, ay): (&axis::Axis, &axis::Axis),
+    (xc, yc): (X, Y),
+    grid: bool,
+) -> Result<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<X, Y>>, String>
+where
+    X: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + plotters::coord::ranged1d::ValueFormatter<f64>,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(labels.title, ("sans-serif", 28))
         .margin(20)
         .x_label_area_size(55)
-        .y_label_area_size(100);
-    b
+        .y_label_area_size(100)
+        .build_cartesian_2d(xc, yc)
+        .map_err(pe)?;
+    let xfmt = |v: &f64| ax.label(*v);
+    let yfmt = |v: &f64| ay.label(*v);
+    let mut mesh = chart.configure_mesh();
+    if !grid {
+        mesh.disable_mesh();
+    }
+    mesh.x_desc(labels.x)
+        .y_desc(labels.y)
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
+        .label_style(("sans-serif", 16))
+        .axis_desc_style(("sans-serif", 20))
+        .draw()
+        .map_err(pe)?;
+    Ok(chart)
 }
 
 /// Renders a `WIDTH`×`HEIGHT` PNG at `path` via a temporary file and an atomic rename.

@@ -30,8 +30,12 @@ fn main() {
         .collect(),
     };
     let header = include.join("dmumps_c.h");
-    // Look again when MUMPS is installed (or removed) after a build.
-    println!("cargo:rerun-if-changed={}", header.display());
+    // Look again when an installed MUMPS changes or goes. (A missing file would make cargo
+    // rerun this script, and rebuild the crate, on every build: after installing MUMPS later,
+    // `touch build.rs`.)
+    if header.exists() {
+        println!("cargo:rerun-if-changed={}", header.display());
+    }
     // The sequential build ships a dummy MPI header in a subdirectory.
     let mpi_seq = include.join("mumps_seq");
     let lib_dir = lib_dirs

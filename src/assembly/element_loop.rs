@@ -109,12 +109,15 @@ impl ElementLoop for CpuElementLoop {
     ) -> Result<(), ElementLoopError> {
         let (lm, ld, nl) = (self.layout.len(), self.layout.local_dofs(), self.layout.nl);
         let (re, layout, cells) = (&self.re, &self.layout, &self.cells);
-        self.elem_mat
+        // Every element is evaluated; a failure reports the lowest inverted element (as the
+        // GPU kernels do), not whichever a thread met first, so the error is reproducible.
+        let first_bad = self
+            .elem_mat
             .par_chunks_mut(lm)
             .zip(self.elem_rhs.par_chunks_mut(ld))
             .zip(self.elem_rhs_l.par_chunks_mut(ld))
             .enumerate()
-            .try_for_each_init(
+            .map_init(
                 || (Vec::new(), Vec::new(), Vec::new()),
                 |(xs, us, vs), (e, ((m, r), rl))| {
                     let cell = &cells[e * nl..(e + 1) * nl];
@@ -138,9 +141,16 @@ impl ElementLoop for CpuElementLoop {
                             rhs_lambda: rl,
                         },
                     )
+                    .err()
+                    .map(|d| d.element)
                 },
-            )?;
-        Ok(())
+            )
+            .flatten()
+            .min();
+        match first_bad {
+            Some(element) => Err(DegenerateElement { element }.into()),
+            None => Ok(()),
+        }
     }
 
     fn element_matrix(&self) -> &[f64] {

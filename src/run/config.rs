@@ -302,11 +302,20 @@ impl RunOptions {
     /// fields (through their TOML form, which keeps NaN and ∞ for `resolve` to reject and
     /// leaves unset options out), so a new option needs no line here.
     pub fn merged(self, over: RunOptions) -> Result<RunOptions, ConfigError> {
-        // Fails only for values TOML cannot hold (a path that is not UTF-8).
+        // TOML cannot hold a path that is not UTF-8 or an integer above 2⁶³: name them.
+        for o in [&self, &over] {
+            if let Some(out) = o.out.as_ref().filter(|p| p.to_str().is_none()) {
+                return Err(ConfigError::Invalid {
+                    name: "out",
+                    value: out.to_string_lossy().into_owned(),
+                    why: "the path is not valid UTF-8".into(),
+                });
+            }
+        }
         let unrepresentable = |e: String| ConfigError::Invalid {
             name: "options",
             value: String::new(),
-            why: format!("cannot be written as TOML: {e}"),
+            why: format!("a value is out of range (an integer above 2⁶³?): {e}"),
         };
         let table = |o: &RunOptions| -> Result<toml::Table, ConfigError> {
             let text = toml::to_string(o).map_err(|e| unrepresentable(e.to_string()))?;

@@ -192,8 +192,21 @@ impl Run {
         let mut config = ck.config.clone();
         config.out = dir.to_path_buf();
         if let Some(t) = t_end {
+            let steps = (t / config.tau).round();
+            if !(t.is_finite() && t > 0.0) || steps > config::MAX_STEPS as f64 {
+                return Err(ConfigError::Invalid {
+                    name: "t-end",
+                    value: t.to_string(),
+                    why: format!(
+                        "must be finite and > 0, at most {} steps of τ = {}",
+                        config::MAX_STEPS,
+                        config.tau
+                    ),
+                }
+                .into());
+            }
             config.t_end = t;
-            config.steps = (t / config.tau).round() as usize;
+            config.steps = steps as usize;
         }
         let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
         surface.nodes = ck.nodes.clone();

@@ -18,6 +18,9 @@ pub enum CurvatureError {
     /// The mass solve failed.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// A GPU element loop failed.
+    #[error("GPU assembly: {0}")]
+    Gpu(String),
 }
 
 impl From<crate::assembly::element_loop::ElementLoopError> for CurvatureError {
@@ -25,7 +28,7 @@ impl From<crate::assembly::element_loop::ElementLoopError> for CurvatureError {
         use crate::assembly::element_loop::ElementLoopError;
         match e {
             ElementLoopError::Degenerate(d) => CurvatureError::Degenerate(d),
-            ElementLoopError::Gpu(m) => CurvatureError::Solve(SolveError::Numeric(m)),
+            ElementLoopError::Gpu(m) => CurvatureError::Gpu(m),
         }
     }
 }

@@ -52,9 +52,13 @@ pub fn run(dir: &Path, mut opts: RunOptions) -> Summary {
     r.execute(&mut |_| {}).expect("run executes")
 }
 
-/// Whether this is a CI run (`CI=true`): there every optional component must be present.
+/// Whether this is a CI run (`CI` set to anything but empty, `false`, `0`, `no`): there every
+/// optional component must be present.
 pub fn in_ci() -> bool {
-    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
+    std::env::var("CI").is_ok_and(|v| {
+        let v = v.trim().to_ascii_lowercase();
+        !v.is_empty() && v != "false" && v != "0" && v != "no"
+    })
 }
 
 /// A check whose component is missing: under CI it fails (a green CI must mean the check

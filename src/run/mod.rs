@@ -4,6 +4,7 @@
 mod backend;
 pub mod checkpoint;
 pub mod config;
+pub mod controller;
 mod error;
 mod guard;
 pub mod output;

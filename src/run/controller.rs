@@ -1,0 +1,207 @@
+//! Step-size control with rejection for an error-controlled adaptive τ (groundwork of the
+//! time-to-answer issue; not yet wired into the time loop, which still halves τ on a guard
+//! trip).
+//!
+//! The controller sees one number per attempted step, the local error estimate normalized
+//! by the tolerance (`err` ≤ 1 accepts), and proposes the next τ with the PI controller of
+//! Gustafsson (1991) in the form of Hairer & Wanner, *Solving ODEs II*, IV.2 (2.43c):
+//! τ_new = τ · clamp(safety · err^{−α} · err_prev^{β}, f_min, f_max), α = 0.7/q, β = 0.4/q,
+//! with q = p + 1 the order of the local error (q = 2 for the first-order step). A rejected
+//! step is retried with τ · max(f_min, safety · err^{−1/q}), and the step after a rejection
+//! may not grow τ. The state is serializable so that a resumed run continues with the same
+//! decisions.
+
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the controller.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerParams {
+    /// Order q of the local error (τ^q); 2 for the semi-implicit Euler step.
+    pub error_order: f64,
+    /// Safety factor below 1.
+    pub safety: f64,
+    /// Smallest factor per step.
+    pub min_factor: f64,
+    /// Largest factor per step (bounded growth).
+    pub max_factor: f64,
+    /// Smallest τ; a step rejected there ends the run with [`ControllerError::TauMin`].
+    pub tau_min: f64,
+    /// Largest τ.
+    pub tau_max: f64,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            error_order: 2.0,
+            safety: 0.9,
+            min_factor: 0.2,
+            max_factor: 2.0,
+            tau_min: 1e-12,
+            tau_max: f64::INFINITY,
+        }
+    }
+}
+
+/// The controller's memory between steps (carried through checkpoints).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerState {
+    /// Normalized error of the last accepted step (0 before the first).
+    pub err_prev: f64,
+    /// Whether the last attempt was rejected (then the next accepted step may not grow τ).
+    pub rejected_last: bool,
+    /// Rejected attempts so far.
+    pub rejected: usize,
+}
+
+/// What to do after an attempted step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Decision {
+    /// Keep the step; take the next one with this τ.
+    Accept {
+        /// τ of the next step.
+        next_tau: f64,
+    },
+    /// Discard the step; retry from the same state with this τ.
+    Reject {
+        /// τ of the retry.
+        retry_tau: f64,
+    },
+}
+
+/// Why the controller cannot go on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    /// The error estimate is not a number (the step blew up).
+    #[error("the local error estimate is {0} (not finite)")]
+    NonFinite(f64),
+    /// A step at τ_min was rejected.
+    #[error("τ fell to τ_min = {tau_min:e} and the step was still rejected (normalized error {err:.3e})")]
+    TauMin {
+        /// τ_min.
+        tau_min: f64,
+        /// The rejected step's normalized error.
+        err: f64,
+    },
+}
+
+/// Decides on a step of size `tau` with normalized local error `err` (≤ 1: accept).
+pub fn decide(
+    p: &ControllerParams,
+    state: &mut ControllerState,
+    tau: f64,
+    err: f64,
+) -> Result<Decision, ControllerError> {
+    if !err.is_finite() || err < 0.0 {
+        return Err(ControllerError::NonFinite(err));
+    }
+    let q = p.error_order;
+    if err > 1.0 {
+        if tau <= p.tau_min {
+            return Err(ControllerError::TauMin {
+                tau_min: p.tau_min,
+                err,
+            });
+        }
+        state.rejected += 1;
+        state.rejected_last = true;
+        let f = (p.safety * err.powf(-1.0 / q)).clamp(p.min_factor, 1.0);
+        return Ok(Decision::Reject {
+            retry_tau: (tau * f).max(p.tau_min),
+        });
+    }
+    // An error of exactly 0 (a step at rest) allows the largest growth.
+    let e = err.max(1e-10);
+    let mut f = p.safety * e.powf(-0.7 / q);
+    if state.err_prev > 0.0 {
+        f *= state.err_prev.max(1e-10).powf(0.4 / q);
+    }
+    let max_f = if state.rejected_last {
+        1.0
+    } else {
+        p.max_factor
+    };
+    f = f.clamp(p.min_factor, max_f);
+    state.err_prev = e;
+    state.rejected_last = false;
+    Ok(Decision::Accept {
+        next_tau: (tau * f).clamp(p.tau_min, p.tau_max),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn next(d: Decision) -> f64 {
+        match d {
+            Decision::Accept { next_tau } => next_tau,
+            Decision::Reject { retry_tau } => retry_tau,
+        }
+    }
+
+    #[test]
+    fn small_errors_grow_tau_by_at_most_the_bound() {
+        let p = ControllerParams::default();
+        let mut s = ControllerState::default();
+        let d = decide(&p, &mut s, 1e-3, 1e-6).unwrap();
+        assert!(matches!(d, Decision::Accept { .. }));
+        assert!((next(d) - 2e-3).abs() < 1e-15, "{d:?}");
+        // At rest (err = 0) as well.
+        let d = decide(&p, &mut s, 1e-3, 0.0).unwrap();
+        assert!(next(d) <= 2e-3 * (1.0 + 1e-12));
+    }
+
+    #[test]
+    fn large_errors_are_rejected_and_the_next_step_does_not_grow() {
+        let p = ControllerParams::default();
+        let mut s = ControllerState::default();
+        let d = decide(&p, &mut s, 1e-2, 16.0).unwrap();
+        // 0.9 · 16^(−1/2) = 0.225 of τ.
+        assert!(matches!(d, Decision::Reject { .. }), "{d:?}");
+        let retry = next(d);
+        assert!((retry - 2.25e-3).abs() < 1e-15, "{retry}");
+        assert_eq!(s.rejected, 1);
+        let d = decide(&p, &mut s, retry, 1e-4).unwrap();
+        assert_eq!(d, Decision::Accept { next_tau: retry });
+        // Growth is allowed again afterwards.
+        let d = decide(&p, &mut s, retry, 1e-4).unwrap();
+        assert!(next(d) > retry);
+    }
+
+    #[test]
+    fn a_rejection_at_tau_min_ends_with_a_named_cause() {
+        let p = ControllerParams {
+            tau_min: 1e-6,
+            ..Default::default()
+        };
+        let mut s = ControllerState::default();
+        let e = decide(&p, &mut s, 1e-6, 3.0).unwrap_err();
+        assert!(e.to_string().contains("τ_min"), "{e}");
+        assert!(matches!(
+            decide(&p, &mut s, 1e-3, f64::NAN),
+            Err(ControllerError::NonFinite(_))
+        ));
+    }
+
+    /// On a model whose local error is C τ² (a first-order method), the controller settles
+    /// below the tolerance, from far above and far below: at its fixed point
+    /// 0.9 · e^(−0.35) · e^(0.2) = 1, i.e. e = 0.9^(1/0.15) ≈ 0.50.
+    #[test]
+    fn settles_on_the_tolerance_of_a_first_order_model() {
+        let p = ControllerParams::default();
+        let c = 1e4; // err = c τ²: the tolerance is met at τ* = 1e−2.
+        for tau0 in [1e-6, 1.0] {
+            let mut s = ControllerState::default();
+            let mut tau = tau0;
+            for _ in 0..60 {
+                tau = next(decide(&p, &mut s, tau, c * tau * tau).unwrap());
+            }
+            let err = c * tau * tau;
+            assert!(
+                (0.45..=0.55).contains(&err),
+                "τ0 = {tau0}: err {err}, τ {tau}"
+            );
+        }
+    }
+}

@@ -232,11 +232,6 @@ pub mod pressure {
     ];
 }
 
-/// The (row field, column field) of each pair entry, in table order.
-pub fn pair_fields() -> [(usize, usize); PAIR_ENTRIES] {
-    PAIR_TABLE.map(PairEntry::fields)
-}
-
 /// WGSL declarations of the layout: `FIELDS`, `FIELD_U/H/Y`, `PAIR_ENTRIES`,
 /// `PRESSURE_ENTRIES` and one constant per table entry, generated from the tables above so
 /// that the kernels cannot disagree with the CPU twin and the scatter map.

@@ -7,7 +7,7 @@ use super::scalar::DegenerateElement;
 use crate::fe::geometry::{dot, point_geometry, ReferenceElement, Vec3};
 use crate::mesh::Surface;
 
-pub use super::layout::{field, pair_fields, FIELDS, PAIR_ENTRIES, PRESSURE_ENTRIES};
+pub use super::layout::{field, FIELDS, PAIR_ENTRIES, PRESSURE_ENTRIES};
 use super::layout::{pair, pressure, PressureEntry, PAIR_TABLE, PRESSURE_TABLE};
 
 /// The per-element layout of local entries.

@@ -22,8 +22,6 @@ use crate::mesh::Surface;
 use std::sync::{Arc, Mutex};
 use wgpu::util::DeviceExt;
 
-pub use crate::assembly::element_loop::relative_velocity;
-
 struct ChunkBindings {
     info: ChunkInfo,
     geometry: wgpu::BindGroup,

@@ -37,7 +37,7 @@ pub mod layout;
 mod setup;
 pub mod shaders;
 
-pub use assembler::{relative_velocity, GpuAssembler};
+pub use assembler::GpuAssembler;
 pub use context::{AdapterSummary, GpuContext};
 
 use crate::assembly::scalar::DegenerateElement;

@@ -178,3 +178,72 @@ fn sigterm_checkpoints_and_says_interrupted() {
     fds_gpu::run::checkpoint::read(&dir.join("checkpoint.bin"))
         .expect("checkpoint written on SIGTERM");
 }
+
+/// An adaptive run stopped by SIGTERM part-way and resumed is bit-identical to the same
+/// run straight through: τ, the controller's memory (its last error, rejections, the
+/// proposed τ, the velocity scale) and u^{n−1} of the error estimate travel in the
+/// checkpoint.
+#[test]
+fn adaptive_resume_is_bit_identical() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("straight"), tmp.path().join("split"));
+    let common = [
+        "--scenario",
+        "perturbed-sphere",
+        "--mesh",
+        "perturbed-sphere:1",
+        "--tau",
+        "0.01",
+        "--t-end",
+        "1",
+        "--adaptive",
+        "--tol",
+        "3e-3",
+        "--mesh-diffusivity",
+        "10",
+        "--quiet",
+        "--no-vtu",
+    ];
+    let st = bin().args(common).arg("--out").arg(&a).status().unwrap();
+    assert!(st.success());
+    let rows_a = Csv::read(&a.join("diagnostics.csv")).rows.len();
+    let mut child = bin().args(common).arg("--out").arg(&b).spawn().unwrap();
+    let csv = b.join("diagnostics.csv");
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs() < 120 {
+        if std::fs::read_to_string(&csv)
+            .map(|t| t.lines().count() > rows_a / 3)
+            .unwrap_or(false)
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    let st = child.wait().unwrap();
+    assert_eq!(
+        st.code(),
+        Some(130),
+        "the run was to be interrupted part-way"
+    );
+    let st = bin().arg("resume").arg(&b).arg("--quiet").status().unwrap();
+    assert!(st.success());
+    let (ca, cb) = (
+        Csv::read(&a.join("diagnostics.csv")),
+        Csv::read(&b.join("diagnostics.csv")),
+    );
+    let taus = &ca.col("tau")[1..];
+    let (lo, hi) = (
+        taus.iter().cloned().fold(f64::INFINITY, f64::min),
+        taus.iter().cloned().fold(0.0, f64::max),
+    );
+    assert!(hi > 4.0 * lo, "the controller changed τ: {lo:e} … {hi:e}");
+    assert!(ca.col("rejected").last() > Some(&0.0), "and rejected a step");
+    assert_eq!(
+        strip_timing(&ca),
+        strip_timing(&cb),
+        "resumed adaptive diagnostics differ"
+    );
+}

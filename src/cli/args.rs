@@ -129,6 +129,9 @@ pub enum StudyKind {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Error against run time: fixed τ and adaptive tolerances against one fine reference
+    /// (work_precision.csv, work_precision.png).
+    WorkPrecision(Box<WorkPrecisionArgs>),
     /// The paper's Table 1: ω and r₀…r₃ for (Re, Be) pairs.
     KillingTable {
         /// Mesh.
@@ -150,6 +153,49 @@ pub enum StudyKind {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+/// `study work-precision` arguments.
+#[derive(Args)]
+pub struct WorkPrecisionArgs {
+    /// Scene.
+    #[arg(long)]
+    pub scenario: String,
+    /// Mesh (default: the scene's).
+    #[arg(long)]
+    pub mesh: Option<String>,
+    /// Order k (default: the scene's).
+    #[arg(long)]
+    pub order: Option<usize>,
+    /// End time.
+    #[arg(long)]
+    pub t_end: f64,
+    /// Comma-separated fixed τ values.
+    #[arg(long)]
+    pub taus: String,
+    /// Comma-separated tolerances of the adaptive runs.
+    #[arg(long)]
+    pub tols: String,
+    /// τ of the reference run (fixed).
+    #[arg(long)]
+    pub reference_tau: f64,
+    /// Initial τ of the adaptive runs (default: the scene's).
+    #[arg(long)]
+    pub tau: Option<f64>,
+    #[command(flatten)]
+    pub scheme: StudyScheme,
+    /// Re (default: the scene's).
+    #[arg(long)]
+    pub re: Option<f64>,
+    /// Be (default: the scene's).
+    #[arg(long)]
+    pub be: Option<f64>,
+    /// Reuse runs in the output directory that completed with the same configuration.
+    #[arg(long)]
+    pub reuse: bool,
+    /// Output directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// `study time` arguments.

@@ -107,6 +107,50 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
             print!("{}", std::fs::read_to_string(out.join("stability.csv"))?);
             println!("heat map: {}", out.join("stability.png").display());
         }
+        StudyKind::WorkPrecision(a) => {
+            let taus = parse_list("--taus", &a.taus)?;
+            let tols = parse_list("--tols", &a.tols)?;
+            if !(a.t_end.is_finite() && a.t_end > 0.0) {
+                bail!("--t-end {}: must be finite and > 0", a.t_end);
+            }
+            for &tau in taus.iter().chain([&a.reference_tau]) {
+                let steps = (a.t_end / tau).round();
+                if !(tau.is_finite() && tau > 0.0) || steps > fds_gpu::run::config::MAX_STEPS as f64
+                {
+                    bail!(
+                        "τ = {tau:e} with --t-end {}: must be > 0 and at most {} steps",
+                        a.t_end,
+                        fds_gpu::run::config::MAX_STEPS
+                    );
+                }
+            }
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| fds_gpu::study::default_out("work-precision"));
+            let study = fds_gpu::study::WorkPrecision {
+                scenario: &a.scenario,
+                mesh: a.mesh.as_deref(),
+                t_end: a.t_end,
+                taus: &taus,
+                tols: &tols,
+                reference_tau: a.reference_tau,
+                base: fds_gpu::run::RunOptions {
+                    order: a.order,
+                    tau: a.tau,
+                    re: a.re,
+                    be: a.be,
+                    ..a.scheme.options()
+                },
+                reuse: a.reuse,
+            };
+            fds_gpu::study::work_precision(&study, &out, interrupt)?;
+            print!(
+                "{}",
+                std::fs::read_to_string(out.join("work_precision.csv"))?
+            );
+            println!("plot: {}", out.join("work_precision.png").display());
+        }
         StudyKind::KillingTable {
             mesh,
             order,

@@ -2,7 +2,8 @@
 //! configuration and the exact binary state, so a resumed run is bit-identical.
 //!
 //! Layout: b"FDSCKPT1", u64 LE length of the JSON header, the header, then f64 LE arrays
-//! nodes, nodes0, u, y (3 per P_k node), h (1 per P_k node), p (1 per P_{k−1} node).
+//! nodes, nodes0, u, y (3 per P_k node), h (1 per P_k node), p (1 per P_{k−1} node), u^{n−1}
+//! (3 per P_k node, when the header's n_u_prev says so).
 
 use super::{Extrema, RunConfig};
 use crate::fe::geometry::Vec3;
@@ -49,6 +50,8 @@ pub struct Checkpoint {
     pub wall_seconds: f64,
     /// τ of the next step (adaptive runs change it).
     pub tau: f64,
+    /// The step-size controller's state.
+    pub control: super::controller::ControllerState,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -66,6 +69,11 @@ struct Header {
     diag0: Diagnostics,
     extrema: Extrema,
     wall_seconds: f64,
+    #[serde(default)]
+    control: super::controller::ControllerState,
+    /// Length of u^{n−1} (0: none), stored after p.
+    #[serde(default)]
+    n_u_prev: usize,
 }
 
 /// Writes a checkpoint atomically.
@@ -82,6 +90,8 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         diag0: ck.diag0,
         extrema: ck.extrema,
         wall_seconds: ck.wall_seconds,
+        control: ck.control,
+        n_u_prev: ck.state.u_prev.len(),
     };
     let json = serde_json::to_vec(&header).map_err(|e| CheckpointError::Invalid {
         path: path.display().to_string(),
@@ -101,6 +111,11 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
     }
     for v in ck.state.h.iter().chain(&ck.state.p) {
         buf.extend_from_slice(&v.to_le_bytes());
+    }
+    for v in &ck.state.u_prev {
+        for c in v {
+            buf.extend_from_slice(&c.to_le_bytes());
+        }
     }
     crate::io::atomic::write_atomic(path, &buf)?;
     Ok(())
@@ -129,6 +144,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     let need = n
         .checked_mul(13)
         .and_then(|x| x.checked_add(h.n_pressure))
+        .and_then(|x| x.checked_add(h.n_u_prev.checked_mul(3)?))
         .and_then(|x| x.checked_mul(8))
         .ok_or_else(|| bad("sizes overflow"))?;
     if bytes.len() - hend != need {
@@ -142,7 +158,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         b.copy_from_slice(c);
         f64::from_le_bytes(b)
     });
-    let mut vec3 = |count: usize| -> Vec<Vec3> {
+    fn vec3(vals: &mut impl Iterator<Item = f64>, count: usize) -> Vec<Vec3> {
         (0..count)
             .map(|_| {
                 [
@@ -152,15 +168,16 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
                 ]
             })
             .collect()
-    };
-    let nodes = vec3(n);
-    let nodes0 = vec3(n);
-    let u = vec3(n);
-    let y = vec3(n);
+    }
+    let nodes = vec3(&mut vals, n);
+    let nodes0 = vec3(&mut vals, n);
+    let u = vec3(&mut vals, n);
+    let y = vec3(&mut vals, n);
     let hvals: Vec<f64> = (0..n).map(|_| vals.next().unwrap_or(f64::NAN)).collect();
     let p: Vec<f64> = (0..h.n_pressure)
         .map(|_| vals.next().unwrap_or(f64::NAN))
         .collect();
+    let u_prev = vec3(&mut vals, h.n_u_prev);
     let tau = if h.tau > 0.0 { h.tau } else { h.config.tau };
     Ok(Checkpoint {
         config: h.config,
@@ -173,6 +190,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
             p,
             lambda: h.lambda,
             prev_tau: h.prev_tau,
+            u_prev,
         },
         nodes,
         nodes0,
@@ -180,5 +198,6 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         extrema: h.extrema,
         wall_seconds: h.wall_seconds,
         tau,
+        control: h.control,
     })
 }

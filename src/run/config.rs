@@ -140,10 +140,27 @@ pub struct RunOptions {
     /// nodes towards equilibrium by a τ-independent amount every step.
     #[arg(long, value_name = "D")]
     pub mesh_diffusivity: Option<f64>,
-    /// Adaptive time stepping: a step that trips the stability guard is rejected and
-    /// retried with τ/2; τ grows again (×1.5, up to --tau) after 10 accepted steps.
+    /// Error-controlled adaptive time stepping (method §10): each step's local error is
+    /// estimated (normal surface motion, velocity, area and volume drift) and a PI
+    /// controller with rejection picks the next τ for `--tol`, starting from `--tau`; the
+    /// run goes to `--t-end`. A step that trips the stability guard is retried smaller.
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = on_off)]
     pub adaptive: Option<bool>,
+    /// Adaptive runs: the relative local error per step that the controller aims below
+    /// (default 1e-3).
+    #[arg(long)]
+    pub tol: Option<f64>,
+    /// Adaptive runs: the smallest τ; a step rejected there stops the run with that cause
+    /// (default 1e-10 T).
+    #[arg(long)]
+    pub tau_min: Option<f64>,
+    /// Adaptive runs: the largest τ (default T/10).
+    #[arg(long)]
+    pub tau_max: Option<f64>,
+    /// Times at which a VTU frame is written, comma-separated (adaptive runs end a step on
+    /// each); added to the regular frames.
+    #[arg(long, value_delimiter = ',')]
+    pub output_times: Option<Vec<f64>>,
     /// Linear solver: auto (MUMPS where built with it, else faer), mumps, faer, faer-amd,
     /// faer-metis, umfpack, umfpack-amd.
     #[arg(long, value_parser = solver_kind)]
@@ -250,6 +267,18 @@ pub struct RunConfig {
     /// Adaptive τ.
     #[serde(default)]
     pub adaptive: bool,
+    /// Adaptive runs: relative local error tolerance per step.
+    #[serde(default = "default_tol")]
+    pub tol: f64,
+    /// Adaptive runs: smallest τ (0: 1e-10 T).
+    #[serde(default)]
+    pub tau_min: f64,
+    /// Adaptive runs: largest τ (0: T/10).
+    #[serde(default)]
+    pub tau_max: f64,
+    /// Extra frame times.
+    #[serde(default)]
+    pub output_times: Vec<f64>,
     /// Solver backend.
     #[serde(default)]
     pub solver: crate::solve::SolverKind,
@@ -267,7 +296,28 @@ pub struct RunConfig {
     pub precision: PrecisionChoice,
 }
 
+fn default_tol() -> f64 {
+    1e-3
+}
+
 impl RunConfig {
+    /// The controller's parameters of an adaptive run (τ_min, τ_max resolved against T).
+    pub fn controller(&self) -> super::controller::ControllerParams {
+        super::controller::ControllerParams {
+            tau_min: if self.tau_min > 0.0 {
+                self.tau_min
+            } else {
+                1e-10 * self.t_end
+            },
+            tau_max: if self.tau_max > 0.0 {
+                self.tau_max
+            } else {
+                self.t_end / 10.0
+            },
+            ..Default::default()
+        }
+    }
+
     /// The time step's physical and scheme parameters.
     pub fn step_params(&self) -> crate::scheme::step::StepParams {
         crate::scheme::step::StepParams {
@@ -433,6 +483,27 @@ impl RunOptions {
                 .map(|d| positive("mesh-diffusivity", d))
                 .transpose()?,
             adaptive: self.adaptive.unwrap_or(false),
+            tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
+            tau_min: self
+                .tau_min
+                .map(|v| positive("tau-min", v))
+                .transpose()?
+                .unwrap_or(0.0),
+            tau_max: self
+                .tau_max
+                .map(|v| positive("tau-max", v))
+                .transpose()?
+                .unwrap_or(0.0),
+            output_times: {
+                let times = self.output_times.clone().unwrap_or_default();
+                for &t in &times {
+                    positive("output-times", t)?;
+                }
+                let mut times = times;
+                times.sort_by(f64::total_cmp);
+                times.dedup();
+                times
+            },
             solver: {
                 // `auto` was resolved when parsed, so config.toml and summary.json name the
                 // backend.

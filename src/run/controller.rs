@@ -1,6 +1,4 @@
-//! Step-size control with rejection for an error-controlled adaptive τ (groundwork of the
-//! time-to-answer issue; not yet wired into the time loop, which still halves τ on a guard
-//! trip).
+//! Step-size control with rejection for an error-controlled adaptive τ (method §10).
 //!
 //! The controller sees one number per attempted step, the local error estimate normalized
 //! by the tolerance (`err` ≤ 1 accepts), and proposes the next τ with the PI controller of
@@ -52,6 +50,17 @@ pub struct ControllerState {
     pub rejected_last: bool,
     /// Rejected attempts so far.
     pub rejected: usize,
+    /// The τ the controller proposed for the next step, before it is shortened to land on an
+    /// output time or T (0 before the first step: the run's initial τ).
+    #[serde(default)]
+    pub tau_next: f64,
+    /// The largest RMS|u| of the run so far (the velocity estimate's floor scale).
+    #[serde(default)]
+    pub u_peak: f64,
+    /// The relative local error estimate ε of the last accepted step (fixed-τ runs keep it
+    /// too: the energy bound reads it).
+    #[serde(default)]
+    pub eps_prev: f64,
 }
 
 /// What to do after an attempted step.

@@ -1,10 +1,12 @@
 //! The stability guard checked after every step (non-finite values, inverted elements, ΔA,
-//! ΔV, q_S and energy growth beyond their bounds) and the bookkeeping of the extrema it
+//! ΔV, q_S beyond their bounds, and the energy law: E_total may grow by no more than the
+//! step's local error estimate) and the bookkeeping of the extrema it
 //! and the summary read.
 
+use super::estimate::{estimate, Estimate, Scales};
 use super::Run;
 use crate::fe::geometry::{norm, Vec3};
-use crate::scheme::{diagnostics, StepReport};
+use crate::scheme::{diagnostics, Diagnostics, State, StepReport};
 
 impl Run {
     pub(super) fn account(&mut self, r: &StepReport) {
@@ -45,11 +47,18 @@ impl Run {
         e.seconds.other += r.seconds[3];
     }
 
-    /// The stability guard (checked every step). Updates `self.diag` on success.
-    pub(super) fn guard(&mut self, r: &StepReport) -> Result<(), String> {
+    /// The stability guard (checked every step), with the step's local error estimate (which
+    /// the energy bound needs). Updates `self.diag` on success.
+    pub(super) fn guard(
+        &mut self,
+        r: &StepReport,
+        before: &State,
+        d_before: &Diagnostics,
+    ) -> Result<Checked, Trip> {
+        let other = |why: String| Trip { why, energy: None };
         let finite = |v: &[Vec3]| v.iter().flatten().all(|x| x.is_finite());
         if !finite(&self.state.u) || !finite(&self.state.y) || !finite(&self.surface.nodes) {
-            return Err("non-finite velocity or mesh update".into());
+            return Err(other("non-finite velocity or mesh update".into()));
         }
         if !self
             .state
@@ -59,7 +68,7 @@ impl Run {
             .all(|x| x.is_finite())
             || !r.lambda.is_finite()
         {
-            return Err("non-finite mean curvature, pressure or λ".into());
+            return Err(other("non-finite mean curvature, pressure or λ".into()));
         }
         let d = match diagnostics(
             &self.surface,
@@ -70,40 +79,110 @@ impl Run {
         ) {
             Ok(d) => d,
             Err(e) => {
-                return Err(format!(
+                return Err(other(format!(
                     "inverted element {} after the mesh update (√g ≤ 0)",
                     e.element
-                ))
+                )))
             }
         };
         let c = &self.config;
         let d0 = &self.diag0;
         if d.min_sqrt_g < 1e-6 * d0.min_sqrt_g {
             let (e, x) = d.min_sqrt_g_at;
-            return Err(format!(
+            return Err(other(format!(
                 "collapsed element {e} near ({:.4}, {:.4}, {:.4}): min √g = {:e} (initial {:e})",
                 x[0], x[1], x[2], d.min_sqrt_g, d0.min_sqrt_g
-            ));
+            )));
         }
         let da = ((d.area - d0.area) / d0.area).abs();
         if da.is_nan() || da > c.max_d_area {
-            return Err(format!("ΔA = {da:e} beyond the bound {}", c.max_d_area));
+            return Err(other(format!(
+                "ΔA = {da:e} beyond the bound {}",
+                c.max_d_area
+            )));
         }
         let dv = ((d.volume - d0.volume) / d0.volume).abs();
         if dv.is_nan() || dv > c.max_d_volume {
-            return Err(format!("ΔV = {dv:e} beyond the bound {}", c.max_d_volume));
+            return Err(other(format!(
+                "ΔV = {dv:e} beyond the bound {}",
+                c.max_d_volume
+            )));
         }
         if d.q_s.is_nan() || d.q_s > c.max_q_s {
-            return Err(format!("q_S = {} beyond the bound {}", d.q_s, c.max_q_s));
+            return Err(other(format!(
+                "q_S = {} beyond the bound {}",
+                d.q_s, c.max_q_s
+            )));
         }
+        let t = std::time::Instant::now();
+        let normals = crate::measure::nodal_normals(&self.surface, &self.re_el);
+        let est = estimate(
+            before,
+            &self.state,
+            &normals,
+            self.stepper.params.tau,
+            d_before,
+            &d,
+            &Scales {
+                length: (d0.area / (4.0 * std::f64::consts::PI)).sqrt(),
+                area0: d0.area,
+                volume0: d0.volume,
+                u_peak: self.control.u_peak,
+            },
+        );
+        let est_seconds = t.elapsed().as_secs_f64();
+        let bound = self.energy_bound(&est, before);
         let prev = self.extrema.last_e_total;
-        if d.e_total.is_nan() || d.e_total > prev * (1.0 + c.max_energy_growth) + 1e-12 {
-            return Err(format!(
-                "E_total grew from {prev:e} to {:e} in one step (bound {} relative)",
-                d.e_total, c.max_energy_growth
-            ));
+        let growth = (d.e_total - prev) / prev.abs().max(f64::MIN_POSITIVE);
+        if d.e_total.is_nan() || growth > bound + ENERGY_ROUND_OFF {
+            return Err(Trip {
+                why: format!(
+                    "E_total grew from {prev:e} to {:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}",
+                    d.e_total
+                ),
+                energy: Some(growth / bound.max(f64::MIN_POSITIVE)),
+            });
         }
         self.diag = d;
-        Ok(())
+        Ok(Checked {
+            est,
+            bound,
+            est_seconds,
+        })
     }
+
+    /// The energy law's allowance for one step: E_total^{n+1} ≤ E_total^n (1 + b) plus
+    /// round-off, with b = max(ε_n, ε_{n−1}) the relative local error estimates of this step
+    /// and the one before (O(τ²) for the first-order step; capped by `--max-energy-growth`).
+    /// ε_{n−1} enters because the step is semi-implicit: H^{n+1}, p^{n+1} and the
+    /// divergence-free projection of u^{n+1} are computed on S^n, so the energy after a
+    /// step still carries the previous step's geometry error (measured: after a large step a
+    /// retry with τ → 0 changes E_total by a τ-independent 8.5e−4 on the perturbed sphere).
+    /// The first step with the paper's (K) from a mesh that is not in BGN equilibrium gets
+    /// the cap alone: its tangential jump to equilibrium changes the discrete energy by an
+    /// amount that does not vanish with τ (method §9), not by a time error.
+    fn energy_bound(&self, est: &Estimate, before: &State) -> f64 {
+        let cap = self.config.max_energy_growth;
+        if before.step == 0 && self.config.mesh_diffusivity.is_none() {
+            cap
+        } else {
+            est.max().max(self.control.eps_prev).min(cap)
+        }
+    }
+}
+
+/// Relative round-off allowed on top of the energy bound (E_total is a sum over elements).
+pub const ENERGY_ROUND_OFF: f64 = 1e-12;
+
+/// A step the guard passed: its local error estimate and the energy bound it met.
+pub(super) struct Checked {
+    pub est: Estimate,
+    pub bound: f64,
+    pub est_seconds: f64,
+}
+
+/// Why the guard failed a step; `energy` is the growth over the bound for an energy-law trip.
+pub(super) struct Trip {
+    pub why: String,
+    pub energy: Option<f64>,
 }

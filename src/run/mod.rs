@@ -6,6 +6,7 @@ pub mod checkpoint;
 pub mod config;
 pub mod controller;
 mod error;
+pub mod estimate;
 mod guard;
 pub mod output;
 mod summary;
@@ -65,6 +66,8 @@ pub struct Run {
     pub diag: Diagnostics,
     /// Extrema so far.
     pub extrema: Extrema,
+    /// The step-size controller's memory (adaptive runs; carried through checkpoints).
+    pub control: controller::ControllerState,
     csv: CsvWriter,
     frames: Frames,
     started: Instant,
@@ -135,6 +138,7 @@ impl Run {
             state.step = 0;
             state.t = 0.0;
             state.prev_tau = 0.0;
+            state.u_prev.clear();
             state.lambda = 0.0;
             state.p.iter_mut().for_each(|p| *p = 0.0);
             notices.push(format!(
@@ -164,6 +168,7 @@ impl Run {
                 q_s_max: diag0.q_s,
                 ..Default::default()
             },
+            control: Default::default(),
             csv,
             frames,
             config,
@@ -175,10 +180,17 @@ impl Run {
         };
         let (div0, _) =
             divergence_error(&run.surface, &run.re_el, &run.state.u).map_err(StepError::from)?;
-        run.write_row(&StepReport {
-            div_error: div0,
-            ..Default::default()
-        })?;
+        run.write_row(
+            &StepReport {
+                div_error: div0,
+                ..Default::default()
+            },
+            &guard::Checked {
+                est: Default::default(),
+                bound: 0.0,
+                est_seconds: 0.0,
+            },
+        )?;
         run.write_frame()?;
         Ok(run)
     }
@@ -228,6 +240,7 @@ impl Run {
             diag,
             diag0: ck.diag0,
             extrema: ck.extrema,
+            control: ck.control,
             csv,
             frames,
             config,
@@ -239,7 +252,7 @@ impl Run {
         })
     }
 
-    fn write_row(&mut self, r: &StepReport) -> Result<(), RunError> {
+    fn write_row(&mut self, r: &StepReport, c: &guard::Checked) -> Result<(), RunError> {
         let d = &self.diag;
         let d0 = &self.diag0;
         let max_u = self.state.u.iter().map(|&u| norm(u)).fold(0.0, f64::max);
@@ -271,6 +284,9 @@ impl Run {
             max_u,
             min_sqrt_g: d.min_sqrt_g,
             seconds: r.seconds,
+            est: c.est,
+            e_bound: c.bound,
+            rejected: self.extrema.rejected_steps,
         };
         self.csv.write(&row)?;
         Ok(())
@@ -295,29 +311,95 @@ impl Run {
                 extrema: self.extrema,
                 wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
                 tau: self.stepper.params.tau,
+                control: self.control,
             },
         )?;
         Ok(())
     }
 
+    /// Whether the run has reached its end (T for adaptive runs, the step count otherwise).
+    fn finished(&self) -> bool {
+        if self.config.adaptive {
+            self.state.t >= self.config.t_end * (1.0 - 1e-12)
+        } else {
+            self.state.step >= self.config.steps
+        }
+    }
+
+    /// The next time at which an adaptive step must end: the next extra output time, the
+    /// next regular frame time (T/20 apart), the next checkpoint time (T/10 apart), or T.
+    fn next_landing(&self) -> f64 {
+        let t = self.state.t;
+        let eps = 1e-12 * self.config.t_end;
+        let t_end = self.config.t_end;
+        let grid = |dt: f64| ((t + eps) / dt).floor() * dt + dt;
+        let mut next = t_end.min(grid(t_end / 20.0));
+        if let Some(&o) = self.config.output_times.iter().find(|&&o| o > t + eps) {
+            next = next.min(o);
+        }
+        next
+    }
+
+    /// Whether the step just taken (from `t0` to the current t) crossed or reached `mark`.
+    fn crossed(&self, t0: f64, mark: f64) -> bool {
+        let eps = 1e-12 * self.config.t_end;
+        t0 < mark - eps && self.state.t >= mark - eps
+    }
+
+    /// Whether the step from t0 ends on a frame: a regular frame (adaptive: T/20 apart in
+    /// time; fixed τ: every `output_every` steps), an extra output time, or the end.
+    fn frame_due(&self, t0: f64) -> bool {
+        let n = self.state.step;
+        let extra = self
+            .config
+            .output_times
+            .iter()
+            .any(|&o| self.crossed(t0, o));
+        let regular = if self.config.adaptive {
+            let dt = self.config.t_end / 20.0;
+            let eps = 1e-12 * self.config.t_end;
+            ((self.state.t + eps) / dt).floor() > ((t0 + eps) / dt).floor()
+        } else {
+            n == self.config.steps || n.is_multiple_of(self.config.output_every)
+        };
+        extra || regular || self.finished()
+    }
+
+    /// Whether the step from t0 ends on a checkpoint (every `checkpoint_every` steps; adaptive
+    /// runs also every T/10 in time).
+    fn checkpoint_due(&self, t0: f64) -> bool {
+        let n = self.state.step;
+        let by_time = self.config.adaptive && {
+            let dt = self.config.t_end / 10.0;
+            let eps = 1e-12 * self.config.t_end;
+            ((self.state.t + eps) / dt).floor() > ((t0 + eps) / dt).floor()
+        };
+        by_time || n == self.config.steps || n.is_multiple_of(self.config.checkpoint_every)
+    }
+
     /// Runs the time loop to the end, or until the guard stops it or an interrupt arrives.
     pub fn execute(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<Summary, RunError> {
         let mut status = String::from("completed");
-        let tau_max = self.config.tau;
-        let tau_min = self.config.tau * 1e-4;
-        let mut accepted_since_change = 0usize;
+        let ctl = self.config.controller();
+        if self.control.tau_next <= 0.0 {
+            self.control.tau_next = self.stepper.params.tau;
+        }
         loop {
-            let done = if self.config.adaptive {
-                self.state.t >= self.config.t_end * (1.0 - 1e-12)
-            } else {
-                self.state.step >= self.config.steps
-            };
-            if done {
+            if self.finished() {
                 break;
             }
             if self.config.adaptive {
-                let left = self.config.t_end - self.state.t;
-                self.stepper.params.tau = self.stepper.params.tau.min(left);
+                // The controller's τ, shortened to land on the next frame time or T.
+                let left = self.next_landing() - self.state.t;
+                let tau = self.control.tau_next.min(ctl.tau_max);
+                self.stepper.params.tau = if left <= tau * (1.0 + 1e-9) {
+                    left
+                } else if left < 2.0 * tau {
+                    // Two equal steps to the landing rather than a full one and a sliver.
+                    0.5 * left
+                } else {
+                    tau
+                };
             }
             if self.interrupt.load(Ordering::SeqCst) {
                 status = format!(
@@ -331,36 +413,61 @@ impl Run {
             let good_nodes = self.surface.nodes.clone();
             let good_state = self.state.clone();
             let good_diag = self.diag;
+            let tau = self.stepper.params.tau;
+            let t_step = Instant::now();
             let outcome = self.stepper.step(&mut self.surface, &mut self.state);
             let t_other = Instant::now();
             let verdict = match outcome {
-                Err(StepError::Degenerate(e)) => Err(format!(
-                    "inverted element {} (√g ≤ 0 at a quadrature point)",
-                    e.element
-                )),
-                Err(StepError::Solve(e)) => Err(format!("linear solve failed: {e}")),
-                Err(StepError::Gpu(e)) => Err(format!("GPU assembly failed: {e}")),
-                Ok(r) => match self.guard(&r) {
-                    Ok(()) => Ok(r),
-                    Err(why) => Err(why),
-                },
+                Err(StepError::Degenerate(e)) => Err(guard::Trip {
+                    why: format!(
+                        "inverted element {} (√g ≤ 0 at a quadrature point)",
+                        e.element
+                    ),
+                    energy: None,
+                }),
+                Err(StepError::Solve(e)) => Err(guard::Trip {
+                    why: format!("linear solve failed: {e}"),
+                    energy: None,
+                }),
+                Err(StepError::Gpu(e)) => Err(guard::Trip {
+                    why: format!("GPU assembly failed: {e}"),
+                    energy: None,
+                }),
+                Ok(r) => self
+                    .guard(&r, &good_state, &good_diag)
+                    .map(|checked| (r, checked)),
             };
-            match verdict {
-                Ok(r) => {
+            // The controller's decision: error-controlled τ for adaptive runs; fixed-τ runs
+            // accept whatever the guard passed.
+            let decision = match (&verdict, self.config.adaptive) {
+                (Ok((_, c)), true) => {
+                    let err = c.est.max() / self.config.tol;
+                    controller::decide(&ctl, &mut self.control, tau, err).map_err(|e| e.to_string())
+                }
+                (Ok(_), false) => Ok(controller::Decision::Accept { next_tau: tau }),
+                (Err(trip), true) => {
+                    // A guard trip is a rejection: an energy-law trip by its ratio to the
+                    // bound (τ^2 scaling), anything else by the smallest factor.
+                    let err = trip.energy.map_or(1e6, |g| g.max(1.0 + 1e-9));
+                    controller::decide(&ctl, &mut self.control, tau, err)
+                        .map_err(|e| format!("{}; {e}", trip.why))
+                }
+                (Err(trip), false) => Err(trip.why.clone()),
+            };
+            match (verdict, decision) {
+                (Ok((r, checked)), Ok(controller::Decision::Accept { next_tau })) => {
+                    self.control.tau_next = next_tau;
+                    self.control.eps_prev = checked.est.max();
+                    self.control.u_peak =
+                        self.control.u_peak.max(estimate::rms_norm(&self.state.u));
                     self.account(&r);
-                    self.write_row(&r)?;
+                    self.extrema.seconds.estimate += checked.est_seconds;
+                    self.write_row(&r, &checked)?;
                     let n = self.state.step;
-                    if self.config.adaptive {
-                        accepted_since_change += 1;
-                        if accepted_since_change >= 10 && self.stepper.params.tau < tau_max {
-                            self.stepper.params.tau = (self.stepper.params.tau * 1.5).min(tau_max);
-                            accepted_since_change = 0;
-                        }
-                    }
-                    if n == self.config.steps || n.is_multiple_of(self.config.output_every) {
+                    if self.frame_due(good_state.t) {
                         self.write_frame()?;
                     }
-                    if n == self.config.steps || n.is_multiple_of(self.config.checkpoint_every) {
+                    if self.checkpoint_due(good_state.t) {
                         self.checkpoint()?;
                     }
                     let d = self.diag;
@@ -375,21 +482,26 @@ impl Run {
                     });
                     self.extrema.seconds.other += t_other.elapsed().as_secs_f64();
                 }
-                Err(why) if self.config.adaptive && self.stepper.params.tau / 2.0 >= tau_min => {
-                    // Reject: back to the last good state, halve τ, try again.
+                (_, Ok(controller::Decision::Reject { retry_tau }))
+                | (
+                    Err(_),
+                    Ok(controller::Decision::Accept {
+                        next_tau: retry_tau,
+                    }),
+                ) => {
+                    // Back to the last good state, and again with the smaller τ.
                     self.surface.nodes = good_nodes;
                     self.state = good_state;
                     self.diag = good_diag;
-                    self.stepper.params.tau /= 2.0;
+                    self.control.tau_next = retry_tau;
                     self.extrema.rejected_steps += 1;
-                    accepted_since_change = 0;
-                    let _ = why;
+                    self.extrema.seconds.rejected += t_step.elapsed().as_secs_f64();
                 }
-                Err(why) => {
+                (_, Err(why)) => {
                     status = format!(
-                        "stopped: {why}, in step {} (t = {}); the last good state (step {}) is in checkpoint.bin and the last frame",
+                        "stopped: {why}, in step {} (t = {}, τ = {tau:e}); the last good state (step {}) is in checkpoint.bin and the last frame",
                         good_state.step + 1,
-                        good_state.t + self.stepper.params.tau,
+                        good_state.t + tau,
                         good_state.step
                     );
                     self.surface.nodes = good_nodes;

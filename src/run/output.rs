@@ -9,7 +9,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The diagnostics.csv header (method §6 quantities, then solver and timing columns).
-pub const CSV_HEADER: &str = "step,t,area,volume,d_area,d_volume,e_helfrich,e_kinetic,e_total,div_error,q_s,q_t_max,lambda,phi,omega,l_z,aspect_ratio,d_sphere,wall_s,phi_delta,lambda_guarded,tau,momentum_x,momentum_y,momentum_z,max_u,min_sqrt_g,t_assembly,t_factor,t_solve,t_other";
+pub const CSV_HEADER: &str = "step,t,area,volume,d_area,d_volume,e_helfrich,e_kinetic,e_total,div_error,q_s,q_t_max,lambda,phi,omega,l_z,aspect_ratio,d_sphere,wall_s,phi_delta,lambda_guarded,tau,momentum_x,momentum_y,momentum_z,max_u,min_sqrt_g,t_assembly,t_factor,t_solve,t_other,est_shape,est_velocity,est_area,est_volume,e_bound,rejected";
 
 /// One row.
 pub struct Row {
@@ -65,6 +65,12 @@ pub struct Row {
     pub min_sqrt_g: f64,
     /// Phase seconds of this step.
     pub seconds: [f64; 4],
+    /// The step's local error estimate (method §10).
+    pub est: crate::run::estimate::Estimate,
+    /// The energy law's bound the step met (relative growth of E_total allowed).
+    pub e_bound: f64,
+    /// Attempts rejected so far.
+    pub rejected: usize,
 }
 
 /// Appends rows to diagnostics.csv, flushing each (a crash loses at most the row in flight).
@@ -146,12 +152,13 @@ impl CsvWriter {
     /// Writes one row (f64 in shortest round-trip form).
     pub fn write(&mut self, r: &Row) -> Result<(), IoError> {
         let line = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.step, r.t, r.area, r.volume, r.d_area, r.d_volume, r.e_helfrich, r.e_kinetic,
             r.e_total, r.div_error, r.q_s, r.q_t_max, r.lambda, r.phi, r.omega, r.l_z,
             r.aspect_ratio, r.d_sphere, r.wall_s, r.phi_delta, r.lambda_guarded, r.tau,
             r.momentum[0], r.momentum[1], r.momentum[2], r.max_u, r.min_sqrt_g, r.seconds[0],
-            r.seconds[1], r.seconds[2], r.seconds[3]
+            r.seconds[1], r.seconds[2], r.seconds[3], r.est.shape, r.est.velocity, r.est.area,
+            r.est.volume, r.e_bound, r.rejected
         );
         self.file
             .write_all(line.as_bytes())

@@ -16,6 +16,12 @@ pub struct Seconds {
     pub solve: f64,
     /// Everything else (diagnostics, output, mesh update).
     pub other: f64,
+    /// The local error estimate (nodal normals and the estimate itself; part of `other`).
+    #[serde(default)]
+    pub estimate: f64,
+    /// Attempts the controller or the guard rejected (their whole step).
+    #[serde(default)]
+    pub rejected: f64,
 }
 
 /// Running extrema kept for the summary (and carried through checkpoints).
@@ -108,7 +114,7 @@ pub struct Summary {
     pub phi_max: f64,
     /// Steps with λ held at 0 by the guard.
     pub lambda_guarded_steps: usize,
-    /// Steps rejected and retried with τ/2 (adaptive runs).
+    /// Attempts rejected and retried with a smaller τ (adaptive runs).
     pub rejected_steps: usize,
     /// Smallest τ used.
     pub tau_min_used: f64,

@@ -53,6 +53,10 @@ pub struct State {
     /// current τ only with adaptive stepping). 0 before the first step.
     #[serde(default)]
     pub prev_tau: f64,
+    /// u^{n−1} (the velocity before the last step; empty before the first), for the local
+    /// error estimate's predictor.
+    #[serde(default)]
+    pub u_prev: Vec<Vec3>,
 }
 
 /// What one step measured about its own solve.
@@ -321,6 +325,7 @@ impl Stepper {
         report.lambda = lambda;
         report.phi = dotw(x).abs();
         let nv = surface.velocity.n_nodes;
+        state.u_prev.clone_from(&state.u);
         for g in 0..nv {
             let b = FIELDS * g;
             state.u[g] = [x[b], x[b + 1], x[b + 2]];

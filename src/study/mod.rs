@@ -1,5 +1,5 @@
 //! Studies: refinement sequences (error against h and against run time), time-step
-//! convergence, the paper's Table 1 layout for the Killing scene.
+//! convergence, work against precision, the paper's Table 1 layout for the Killing scene.
 //!
 //! One file per study: `convergence` (refinement in h), `time` (τ at a fixed mesh),
 //! `stability` (the (Be, Re) stability map) and `killing_table` (Table 1); this file holds
@@ -15,11 +15,13 @@ mod convergence;
 mod killing_table;
 mod stability;
 mod time;
+mod work_precision;
 
 pub use convergence::{convergence, write_convergence, StudyRow, TauScaling};
 pub use killing_table::{killing_table, KillingRow};
 pub use stability::{stability, StabilityCell};
 pub use time::{time_convergence, TimeRow, TimeStudy};
+pub use work_precision::{work_precision, WorkPrecision, WorkRow, WORK_PRECISION_HEADER};
 
 /// Runs one configuration quietly (no VTU) in `dir`; returns its summary, whatever its
 /// status, and the run (its final surface and state).
@@ -88,7 +90,12 @@ fn finished_run(
     cfg.out.clone_from(&c.out);
     (cfg.output_every, cfg.checkpoint_every) = (c.output_every, c.checkpoint_every);
     (cfg.quiet, cfg.vtu) = (c.quiet, c.vtu);
-    if ck.config != cfg || ck.state.step != cfg.steps {
+    let done = if cfg.adaptive {
+        ck.state.t >= cfg.t_end * (1.0 - 1e-12)
+    } else {
+        ck.state.step == cfg.steps
+    };
+    if ck.config != cfg || !done {
         return Ok(None);
     }
     let mut r = Run::resume(dir, None, interrupt)?;

@@ -1,0 +1,220 @@
+//! The local error estimate of a step, for error-controlled adaptive τ (method §10) and the
+//! energy guard's bound.
+//!
+//! The step is first order (semi-implicit Euler), so its local error is (τ²/2) y'' + O(τ³)
+//! for every smooth component y of the state. The estimate compares the new value y^{n+1}
+//! with the linear extrapolation of the last two, y_pred = y^n + r (y^n − y^{n−1}),
+//! r = τ_n/τ_{n−1}: y^{n+1} − y_pred = τ_n (τ_n + τ_{n−1})/2 · y'' + O(τ³), hence
+//!
+//!   est(y) = τ_n / (τ_n + τ_{n−1}) · |y^{n+1} − y_pred|  ≈  (τ_n²/2) |y''|,
+//!
+//! at no extra solve. The components:
+//!
+//! - **shape**: the normal part of the surface motion. X^{n+1} − X^n = Y^{n+1}, so
+//!   X^{n+1} − X_pred = Y^{n+1} − r Y^n, taken along the nodal normals ν of S^{n+1}: the
+//!   tangential node motion of BGN carries no physics and is left out. RMS over the nodes,
+//!   relative to the length scale L = (|S⁰|/4π)^{1/2}.
+//! - **velocity**: u^{n+1} − u^n − r (u^n − u^{n−1}), RMS over the nodes, relative to
+//!   max(RMS|u^n|, RMS|u^{n+1}|) + 10⁻² · (the largest RMS|u| of the run so far), so a flow
+//!   that has decayed to rest is measured against the flow it came from, not against zero.
+//! - **area** and **volume**: their drift in the step, |A^{n+1} − A^n|/|S⁰| and
+//!   |V^{n+1} − V^n|/|Ω⁰| (the exact flow keeps both: inextensibility and the constraint).
+//!
+//! Without history (the first step, τ_{n−1} unknown) the predictor is y^n (r = 0) with the
+//! factor 1/2, a first-order estimate that errs on the large side; a first step from rest
+//! leaves the velocity out (u⁰ = 0 gives est = ½|u¹|, which no τ reduces: the step response
+//! of the flow, resolved from the second step on).
+
+use crate::fe::geometry::Vec3;
+use crate::scheme::{Diagnostics, State};
+use serde::{Deserialize, Serialize};
+
+/// The components of a step's local error estimate, each relative (dimensionless).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Normal surface motion, relative to the length scale L.
+    pub shape: f64,
+    /// Velocity, relative to its scale.
+    pub velocity: f64,
+    /// Area drift of the step, relative to |S⁰|.
+    pub area: f64,
+    /// Volume drift of the step, relative to |Ω⁰|.
+    pub volume: f64,
+}
+
+impl Estimate {
+    /// The largest component: the step's relative local error ε.
+    pub fn max(&self) -> f64 {
+        self.shape
+            .max(self.velocity)
+            .max(self.area)
+            .max(self.volume)
+    }
+}
+
+/// Scales of the estimate that belong to the run, not to the step.
+#[derive(Clone, Copy, Debug)]
+pub struct Scales {
+    /// L = (|S⁰|/4π)^{1/2}.
+    pub length: f64,
+    /// |S⁰|.
+    pub area0: f64,
+    /// |Ω⁰|.
+    pub volume0: f64,
+    /// The largest RMS|u| of the run before this step.
+    pub u_peak: f64,
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for v in values {
+        s += v * v;
+        n += 1;
+    }
+    (s / n.max(1) as f64).sqrt()
+}
+
+/// RMS over the nodes of |u|.
+pub fn rms_norm(u: &[Vec3]) -> f64 {
+    rms(u.iter().map(|v| crate::fe::geometry::norm(*v)))
+}
+
+fn ratio(num: f64, den: f64) -> f64 {
+    if num == 0.0 {
+        0.0
+    } else {
+        num / den
+    }
+}
+
+/// The estimate of the step from `before` (state n, whose `u_prev` is u^{n−1} and whose
+/// `prev_tau` is τ_{n−1}) to `after` (state n+1, taken with τ_n = `tau`), with `normals` the
+/// nodal normals of S^{n+1} and `d_before`, `d_after` the diagnostics of S^n and S^{n+1}.
+pub fn estimate(
+    before: &State,
+    after: &State,
+    normals: &[Vec3],
+    tau: f64,
+    d_before: &Diagnostics,
+    d_after: &Diagnostics,
+    scales: &Scales,
+) -> Estimate {
+    let history = before.prev_tau > 0.0;
+    let (r, c) = if history {
+        (tau / before.prev_tau, tau / (tau + before.prev_tau))
+    } else {
+        (0.0, 0.5)
+    };
+    let dot = |a: Vec3, b: Vec3| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let shape = c * rms(after
+        .y
+        .iter()
+        .zip(&before.y)
+        .zip(normals)
+        .map(|((y1, y0), n)| {
+            dot(
+                [y1[0] - r * y0[0], y1[1] - r * y0[1], y1[2] - r * y0[2]],
+                *n,
+            )
+        }));
+    let from_rest = before.u.iter().flatten().all(|&x| x == 0.0);
+    let velocity = if !history && from_rest {
+        0.0
+    } else {
+        // u^{n−1}, or u^n itself (the constant predictor) without history.
+        let (prev, r) = if history && before.u_prev.len() == before.u.len() {
+            (&before.u_prev, r)
+        } else {
+            (&before.u, 0.0)
+        };
+        let d = c * rms(after.u.iter().zip(&before.u).zip(prev).zip(normals).map(
+            |(((u1, u0), um), n)| {
+                let e: Vec3 = std::array::from_fn(|i| u1[i] - u0[i] - r * (u0[i] - um[i]));
+                if std::env::var("FDS_EST_U").is_ok() {
+                    dot(e, *n).abs()
+                } else {
+                    crate::fe::geometry::norm(e)
+                }
+            },
+        ));
+        let scale = rms_norm(&before.u).max(rms_norm(&after.u)) + 1e-2 * scales.u_peak;
+        ratio(d, scale)
+    };
+    Estimate {
+        shape: ratio(shape, scales.length),
+        velocity,
+        area: ratio((d_after.area - d_before.area).abs(), scales.area0),
+        volume: ratio((d_after.volume - d_before.volume).abs(), scales.volume0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On y(t) = a + b t + c t² the estimate is exactly τ_n² |c| = (τ_n²/2)|y''| for any
+    /// step ratio: the predictor is exact to first order, and the rest is the curvature.
+    #[test]
+    fn exact_on_quadratics_with_variable_steps() {
+        let (a, b, c) = (0.3, -1.2, 0.7);
+        let f = |t: f64| a + b * t + c * t * t;
+        for (tp, tn) in [(1e-2, 1e-2), (1e-2, 3e-2), (4e-2, 1e-2)] {
+            let t = 0.5;
+            let n = [0.0, 0.0, 1.0];
+            let before = State {
+                u: vec![[f(t), 0.0, 0.0]],
+                u_prev: vec![[f(t - tp), 0.0, 0.0]],
+                y: vec![[0.0, 0.0, f(t) - f(t - tp)]],
+                prev_tau: tp,
+                ..Default::default()
+            };
+            let after = State {
+                u: vec![[f(t + tn), 0.0, 0.0]],
+                y: vec![[0.0, 0.0, f(t + tn) - f(t)]],
+                prev_tau: tn,
+                ..Default::default()
+            };
+            let d = Diagnostics::default();
+            let scales = Scales {
+                length: 1.0,
+                area0: 1.0,
+                volume0: 1.0,
+                u_peak: 0.0,
+            };
+            let e = estimate(&before, &after, &[n], tn, &d, &d, &scales);
+            let want = c * tn * tn;
+            assert!(
+                (e.shape - want).abs() < 1e-12 * want.max(1.0) + 1e-15,
+                "{e:?} {want}"
+            );
+            let scale = f(t).abs().max(f(t + tn).abs());
+            assert!((e.velocity - want / scale).abs() < 1e-12, "{e:?}");
+        }
+    }
+
+    /// A first step from rest leaves the velocity out (its step response is not a time
+    /// error that a smaller τ reduces) and takes half the normal motion for the shape.
+    #[test]
+    fn first_step_from_rest() {
+        let before = State {
+            u: vec![[0.0; 3]],
+            y: vec![[0.0; 3]],
+            ..Default::default()
+        };
+        let after = State {
+            u: vec![[2.0, 0.0, 0.0]],
+            y: vec![[0.0, 0.0, 0.2]],
+            ..Default::default()
+        };
+        let d = Diagnostics::default();
+        let scales = Scales {
+            length: 2.0,
+            area0: 1.0,
+            volume0: 1.0,
+            u_peak: 0.0,
+        };
+        let e = estimate(&before, &after, &[[0.0, 0.0, 1.0]], 0.1, &d, &d, &scales);
+        assert_eq!(e.velocity, 0.0);
+        assert!((e.shape - 0.05).abs() < 1e-15, "{e:?}");
+    }
+}

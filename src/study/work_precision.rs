@@ -1,0 +1,209 @@
+//! Error against run time: a ladder of fixed τ and a ladder of tolerances of the adaptive
+//! controller, each run measured at T against one fine fixed-τ reference
+//! (`work_precision.csv`, `work_precision.png`).
+
+use super::{finished_run, run_state};
+use crate::io::plot::{loglog_plot, Series};
+use crate::run::{RunError, RunOptions};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// The setting of a work–precision study.
+#[derive(Clone, Debug)]
+pub struct WorkPrecision<'a> {
+    /// Scene.
+    pub scenario: &'a str,
+    /// Mesh (None: the scene's).
+    pub mesh: Option<&'a str>,
+    /// End time T.
+    pub t_end: f64,
+    /// Fixed τ values.
+    pub taus: &'a [f64],
+    /// Tolerances of the adaptive runs.
+    pub tols: &'a [f64],
+    /// τ of the reference run.
+    pub reference_tau: f64,
+    /// Options every run shares (Re, Be, `--mesh-diffusivity`, the adaptive runs' initial
+    /// τ as `tau`, …).
+    pub base: RunOptions,
+    /// Reuse finished runs in the output directory.
+    pub reuse: bool,
+}
+
+/// One row of `work_precision.csv`.
+#[derive(Clone, Debug)]
+pub struct WorkRow {
+    /// `fixed` or `adaptive`, or `reference`.
+    pub method: &'static str,
+    /// τ (fixed) or tol (adaptive).
+    pub param: f64,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected attempts.
+    pub rejected: usize,
+    /// Wall seconds of the run.
+    pub wall_s: f64,
+    /// RMS over the nodes of X(T) of their distance to the reference surface S_ref(T).
+    pub err_dist: f64,
+    /// |E_H(T) − E_H,ref(T)| / |E_H,ref(T)|.
+    pub err_e_helfrich: f64,
+    /// |E_kin(T) − E_kin,ref(T)| / |E_kin,ref(T)|.
+    pub err_e_kinetic: f64,
+    /// max ΔA over the run.
+    pub max_d_area: f64,
+}
+
+/// The CSV header of `work_precision.csv`.
+pub const WORK_PRECISION_HEADER: &str =
+    "method,param,steps,rejected,wall_s,err_dist,err_e_helfrich,err_e_kinetic,max_d_area";
+
+/// Runs the reference, the fixed ladder and the adaptive ladder of `study` in `out`
+/// (subdirectories `reference`, `fixed{i}`, `adaptive{i}`), and writes
+/// `work_precision.csv` (the reference's own row first, errors 0) and `work_precision.png`
+/// (relative E_H(T) error and surface distance against wall seconds, one line per method).
+pub fn work_precision(
+    study: &WorkPrecision,
+    out: &Path,
+    interrupt: Arc<AtomicBool>,
+) -> Result<Vec<WorkRow>, RunError> {
+    let t_end = study.t_end;
+    let opts = |tau: Option<f64>, tol: Option<f64>| {
+        let mut o = RunOptions {
+            scenario: Some(study.scenario.into()),
+            mesh: study.mesh.map(str::to_string).or(study.base.mesh.clone()),
+            t_end: Some(t_end),
+            ..study.base.clone()
+        };
+        if let Some(tau) = tau {
+            // Fixed τ: a whole number of steps to T.
+            let steps = (t_end / tau).round().max(1.0);
+            o.tau = Some(t_end / steps);
+            o.steps = Some(steps as usize);
+            o.adaptive = Some(false);
+        }
+        if let Some(tol) = tol {
+            o.adaptive = Some(true);
+            o.tol = Some(tol);
+            o.steps = None;
+        }
+        o
+    };
+    let run = |name: String, o: RunOptions| {
+        let dir = out.join(name);
+        match study
+            .reuse
+            .then(|| finished_run(&dir, &o, interrupt.clone()))
+        {
+            Some(Ok(Some(done))) => Ok(done),
+            Some(Err(e)) => Err(e),
+            _ => run_state(&dir, o, interrupt.clone()),
+        }
+    };
+    let (rs, reference) = run("reference".into(), opts(Some(study.reference_tau), None))?;
+    let locator = crate::mesh::distance::SurfaceDistance::new(&reference.surface);
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
+    let row = |method: &'static str,
+               param: f64,
+               s: &crate::run::Summary,
+               surface: &crate::mesh::Surface| {
+        let n = surface.nodes.len().max(1) as f64;
+        WorkRow {
+            method,
+            param,
+            steps: s.steps,
+            rejected: s.rejected_steps,
+            wall_s: s.wall_seconds,
+            err_dist: (surface
+                .nodes
+                .iter()
+                .map(|&x| locator.distance(x).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt(),
+            err_e_helfrich: rel(s.e_helfrich_final, rs.e_helfrich_final),
+            err_e_kinetic: rel(s.e_kinetic_final, rs.e_kinetic_final),
+            max_d_area: s.e_area,
+        }
+    };
+    let mut rows = vec![row("reference", rs.tau, &rs, &reference.surface)];
+    for (i, &tau) in study.taus.iter().enumerate() {
+        let (s, r) = run(format!("fixed{i}"), opts(Some(tau), None))?;
+        rows.push(row("fixed", s.tau, &s, &r.surface));
+    }
+    for (i, &tol) in study.tols.iter().enumerate() {
+        let (s, r) = run(format!("adaptive{i}"), opts(None, Some(tol)))?;
+        rows.push(row("adaptive", tol, &s, &r.surface));
+    }
+    write_work_precision(out, study, &rows)?;
+    Ok(rows)
+}
+
+fn write_work_precision(
+    out: &Path,
+    study: &WorkPrecision,
+    rows: &[WorkRow],
+) -> Result<(), RunError> {
+    let mut text = format!(
+        "# {} mesh {} T = {}; reference: fixed tau = {}; errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
+        study.scenario,
+        study.mesh.unwrap_or("(scene default)"),
+        study.t_end,
+        study.reference_tau
+    );
+    for r in rows {
+        text.push_str(&format!(
+            "{},{:e},{},{},{:.3},{:e},{:e},{:e},{:e}\n",
+            r.method,
+            r.param,
+            r.steps,
+            r.rejected,
+            r.wall_s,
+            r.err_dist,
+            r.err_e_helfrich,
+            r.err_e_kinetic,
+            r.max_d_area
+        ));
+    }
+    crate::io::atomic::write_atomic(&out.join("work_precision.csv"), text.as_bytes())?;
+    let pick = |m: &str, f: fn(&WorkRow) -> f64| -> (Vec<f64>, Vec<f64>) {
+        rows.iter()
+            .filter(|r| r.method == m)
+            .map(|r| (r.wall_s, f(r)))
+            .unzip()
+    };
+    let (fx, fy) = pick("fixed", |r| r.err_e_helfrich);
+    let (ax, ay) = pick("adaptive", |r| r.err_e_helfrich);
+    let (fdx, fdy) = pick("fixed", |r| r.err_dist);
+    let (adx, ady) = pick("adaptive", |r| r.err_dist);
+    loglog_plot(
+        &out.join("work_precision.png"),
+        &format!("work-precision: {}, T = {}", study.scenario, study.t_end),
+        "wall seconds",
+        "error at T",
+        &[
+            Series {
+                label: "fixed τ: rel. error of E_H",
+                x: &fx,
+                y: &fy,
+            },
+            Series {
+                label: "adaptive: rel. error of E_H",
+                x: &ax,
+                y: &ay,
+            },
+            Series {
+                label: "fixed τ: surface distance",
+                x: &fdx,
+                y: &fdy,
+            },
+            Series {
+                label: "adaptive: surface distance",
+                x: &adx,
+                y: &ady,
+            },
+        ],
+        &[],
+    )?;
+    Ok(())
+}

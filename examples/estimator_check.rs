@@ -4,8 +4,8 @@
 //! reference over the same interval from the same state (m = 16 and 32 substeps of the
 //! same scheme, Richardson-extrapolated: 2 y₃₂ − y₁₆, whose own error is O(τ³)).
 //! Components as the estimator has them: the normal part of X (RMS over the nodes of
-//! (X − X_ref)·ν, relative to L), and u (RMS of |u − u_ref|, relative to the estimator's
-//! velocity scale).
+//! (X − X_ref)·ν, relative to L), the displacement error of u (τ · RMS of |u − u_ref|,
+//! relative to L) and u relative to the estimator's velocity scale.
 //!
 //! `cargo run --release --example estimator_check -- SCENE MESH T0 TAU0 D TAU[,TAU...]`
 //! (D: mesh diffusivity of the rate form, or `K` for the paper's (K)); e.g.
@@ -83,7 +83,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Ok((surface, state))
         };
     println!("# {} {} t0 = {t0} (τ0 = {tau0}), BGN {:?}", a[0], a[1], d);
-    println!("tau,est_shape,true_shape,ratio_shape,est_velocity,true_velocity,ratio_velocity");
+    println!("tau,est_shape,true_shape,ratio_shape,est_velocity,true_velocity,ratio_velocity,est_velocity_rel,true_velocity_rel,ratio_velocity_rel");
     for &tau in &taus {
         let (sb, xb) = advance(tau, 1)?;
         let (s16, x16) = advance(tau, 16)?;
@@ -116,16 +116,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|((p, q), n)| dot([p[0] - q[0], p[1] - q[1], p[2] - q[2]], *n)))
             / scales.length;
         let scale = rms_norm(&base_state.u).max(rms_norm(&xb.u)) + 1e-2 * scales.u_peak;
-        let true_vel =
+        let du =
             rms(xb.u.iter().zip(&u_ref).map(|(p, q)| {
                 fds_gpu::fe::geometry::norm([p[0] - q[0], p[1] - q[1], p[2] - q[2]])
-            })) / scale;
+            }));
+        let true_vel = tau * du / scales.length;
+        let true_rel = du / scale;
         println!(
-            "{tau:e},{:.3e},{true_shape:.3e},{:.3},{:.3e},{true_vel:.3e},{:.3}",
+            "{tau:e},{:.3e},{true_shape:.3e},{:.3},{:.3e},{true_vel:.3e},{:.3},{:.3e},{true_rel:.3e},{:.3}",
             est.shape,
             est.shape / true_shape,
             est.velocity,
-            est.velocity / true_vel
+            est.velocity / true_vel,
+            est.velocity_rel,
+            est.velocity_rel / true_rel
         );
     }
     Ok(())

@@ -230,3 +230,64 @@ fn guard_inversion_or_non_finite() {
     );
     no_nan_anywhere(&dir);
 }
+
+/// The energy law on the τ = 1e−3 bunny (bunny:5k from rest, which releases its bending
+/// energy in a burst): an adaptive run started at τ = 1e−3 rejects that step (and any that
+/// raises E_total beyond the bound) and accepts no step whose E_total grows by more than
+/// the bound it records (`e_bound`, relative, plus the 1e−12 round-off of the guard). The
+/// growth is read before the step's remeshing event, as the guard sees it.
+#[test]
+fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("bunny");
+    let (code, s) = run(
+        &dir,
+        &[
+            "--scenario",
+            "bunny",
+            "--tau",
+            "1e-3",
+            "--tau-max",
+            "1e-3",
+            "--adaptive",
+            "--t-end",
+            "1e-3",
+            "--no-vtu",
+        ],
+    );
+    assert_eq!(code, Some(0), "{}", s["status"]);
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (e, b, j) = (col("e_total"), col("e_bound"), col("remesh_d_energy"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert!(rows.len() > 3);
+    for w in rows.windows(2) {
+        let before_remesh = w[1][e] / (1.0 + w[1][j]);
+        let growth = (before_remesh - w[0][e]) / w[0][e];
+        assert!(
+            growth <= w[1][b] + 1e-12,
+            "step {}: E_total grew by {growth:e}, bound {:e}",
+            w[1][0],
+            w[1][b]
+        );
+    }
+    assert!(
+        s["rejected_steps"].as_u64().unwrap() > 0,
+        "τ = 1e-3 from rest is rejected"
+    );
+    println!(
+        "bunny τ = 1e-3 adaptive: {} steps, {} rejected, E_total {} → {}",
+        rows.len() - 1,
+        s["rejected_steps"],
+        rows[0][e],
+        rows[rows.len() - 1][e]
+    );
+}

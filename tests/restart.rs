@@ -240,7 +240,10 @@ fn adaptive_resume_is_bit_identical() {
         taus.iter().cloned().fold(0.0, f64::max),
     );
     assert!(hi > 4.0 * lo, "the controller changed τ: {lo:e} … {hi:e}");
-    assert!(ca.col("rejected").last() > Some(&0.0), "and rejected a step");
+    assert!(
+        ca.col("rejected").last() > Some(&0.0),
+        "and rejected a step"
+    );
     assert_eq!(
         strip_timing(&ca),
         strip_timing(&cb),

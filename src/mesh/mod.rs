@@ -20,6 +20,7 @@ pub struct TriMesh {
 pub mod builtin;
 pub mod distance;
 pub mod lagrange;
+pub mod remesh;
 pub mod surface;
 
 pub use surface::{Lifting, Surface};

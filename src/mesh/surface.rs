@@ -174,6 +174,32 @@ impl Surface {
         }
     }
 
+    /// The same surface description on another triangulation of `nodes`' first vertices
+    /// (a remeshed run's, from its checkpoint): P_k / P_{k−1} numbered afresh, in the same
+    /// deterministic order as when the triangulation was made, so `nodes` fit it.
+    pub fn with_triangles(&self, triangles: Vec<[usize; 3]>, nodes: &[Vec3]) -> Self {
+        let nv = triangles
+            .iter()
+            .flatten()
+            .copied()
+            .max()
+            .map_or(0, |m| m + 1);
+        let k = self.order();
+        let velocity = number_nodes(&triangles, nv, k);
+        let pressure = number_nodes(&triangles, nv, k.saturating_sub(1).max(1));
+        Self {
+            name: self.name.clone(),
+            flat: TriMesh {
+                vertices: nodes[..nv.min(nodes.len())].to_vec(),
+                triangles,
+            },
+            velocity,
+            pressure,
+            nodes: nodes.to_vec(),
+            exact: self.exact,
+        }
+    }
+
     /// Polynomial order k.
     pub fn order(&self) -> usize {
         self.velocity.order

@@ -52,6 +52,10 @@ pub struct Checkpoint {
     pub tau: f64,
     /// The step-size controller's state.
     pub control: super::controller::ControllerState,
+    /// Remeshing thresholds (remeshing runs).
+    pub remesh: Option<crate::mesh::remesh::RemeshParams>,
+    /// The triangulation of a remeshing run (it is not the mesh file's any more).
+    pub triangles: Option<Vec<[usize; 3]>>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -74,6 +78,10 @@ struct Header {
     /// Length of u^{n−1} (0: none), stored after p.
     #[serde(default)]
     n_u_prev: usize,
+    #[serde(default)]
+    remesh: Option<crate::mesh::remesh::RemeshParams>,
+    #[serde(default)]
+    triangles: Option<Vec<[usize; 3]>>,
 }
 
 /// Writes a checkpoint atomically.
@@ -92,6 +100,8 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         wall_seconds: ck.wall_seconds,
         control: ck.control,
         n_u_prev: ck.state.u_prev.len(),
+        remesh: ck.remesh,
+        triangles: ck.triangles.clone(),
     };
     let json = serde_json::to_vec(&header).map_err(|e| CheckpointError::Invalid {
         path: path.display().to_string(),
@@ -199,5 +209,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         wall_seconds: h.wall_seconds,
         tau,
         control: h.control,
+        remesh: h.remesh,
+        triangles: h.triangles,
     })
 }

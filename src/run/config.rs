@@ -157,6 +157,17 @@ pub struct RunOptions {
     /// Adaptive runs: the largest τ (default T/10).
     #[arg(long)]
     pub tau_max: Option<f64>,
+    /// Local remeshing (edge splits, collapses, flips on the curved P_k surface, method §10)
+    /// whenever element sizes leave [l_lo, l_hi] of the initial mesh: on or off (default on
+    /// for adaptive runs, off otherwise).
+    #[arg(long, value_parser = on_off, value_name = "on|off")]
+    pub remesh: Option<bool>,
+    /// Drift correction of the invariants (method §10): each step steers area and enclosed
+    /// volume back to their initial values ((D) with a constant right-hand side, λ with a
+    /// volume rate), so the O(τ²) drift per step does not accumulate: on or off (default on
+    /// for adaptive runs, off otherwise).
+    #[arg(long, value_parser = on_off, value_name = "on|off")]
+    pub hold_invariants: Option<bool>,
     /// Times at which a VTU frame is written, comma-separated (adaptive runs end a step on
     /// each); added to the regular frames.
     #[arg(long, value_delimiter = ',')]
@@ -279,6 +290,12 @@ pub struct RunConfig {
     /// Extra frame times.
     #[serde(default)]
     pub output_times: Vec<f64>,
+    /// Local remeshing.
+    #[serde(default)]
+    pub remesh: bool,
+    /// Drift correction of area and volume.
+    #[serde(default)]
+    pub hold_invariants: bool,
     /// Solver backend.
     #[serde(default)]
     pub solver: crate::solve::SolverKind,
@@ -295,6 +312,9 @@ pub struct RunConfig {
     #[serde(default)]
     pub precision: PrecisionChoice,
 }
+
+/// D of the rate form that adaptive runs use unless `--mesh-diffusivity` is given.
+pub const ADAPTIVE_MESH_DIFFUSIVITY: f64 = 10.0;
 
 fn default_tol() -> f64 {
     1e-3
@@ -478,11 +498,21 @@ impl RunOptions {
             redistribute: self.redistribute.unwrap_or(0),
             redistribute_free: self.redistribute_free.unwrap_or(false),
             relax: self.relax.unwrap_or(0),
+            // Adaptive runs use the rate form (D = 10 unless given): with the paper's (K) the
+            // tangential mesh motion per step does not shrink with τ (method §10).
             mesh_diffusivity: self
                 .mesh_diffusivity
                 .map(|d| positive("mesh-diffusivity", d))
-                .transpose()?,
+                .transpose()?
+                .or(self
+                    .adaptive
+                    .unwrap_or(false)
+                    .then_some(ADAPTIVE_MESH_DIFFUSIVITY)),
             adaptive: self.adaptive.unwrap_or(false),
+            remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
+            hold_invariants: self
+                .hold_invariants
+                .unwrap_or(self.adaptive.unwrap_or(false)),
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self
                 .tau_min

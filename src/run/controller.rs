@@ -61,6 +61,9 @@ pub struct ControllerState {
     /// too: the energy bound reads it).
     #[serde(default)]
     pub eps_prev: f64,
+    /// |ΔE_total|/E_total of the last accepted step (the energy bound's lag term).
+    #[serde(default)]
+    pub de_prev: f64,
 }
 
 /// What to do after an attempted step.

@@ -14,16 +14,27 @@
 //!   X^{n+1} − X_pred = Y^{n+1} − r Y^n, taken along the nodal normals ν of S^{n+1}: the
 //!   tangential node motion of BGN carries no physics and is left out. RMS over the nodes,
 //!   relative to the length scale L = (|S⁰|/4π)^{1/2}.
-//! - **velocity**: u^{n+1} − u^n − r (u^n − u^{n−1}), RMS over the nodes, relative to
-//!   max(RMS|u^n|, RMS|u^{n+1}|) + 10⁻² · (the largest RMS|u| of the run so far), so a flow
-//!   that has decayed to rest is measured against the flow it came from, not against zero.
+//! - **velocity**: the displacement error of the material points over the step that the
+//!   velocity's local error makes, τ_n · c |u^{n+1} − u_pred| (RMS over the nodes),
+//!   relative to L. The velocity is weighted by τ because its own local error is not
+//!   O(τ²): H^{n+1}, p^{n+1} and λ are solved on S^n, so every step re-equilibrates the
+//!   quasi-static part of the flow to the geometry the last step made, a jump that does not
+//!   shrink with the step taken now (measured: on the bunny's burst a retry with τ = 6e−9
+//!   after a step of 1e−5 still changes E_total by 3 %; on the perturbed sphere the true
+//!   local error of u goes like τ^1.15, docs/results/adaptive.md). Such a lag does not
+//!   accumulate (the scheme stays first order globally); what the velocity error moves,
+//!   τ times it, is what does.
+//! - **velocity_rel**: the same difference relative to the velocity's own scale,
+//!   max(RMS|u^n|, RMS|u^{n+1}|) + 10⁻² · (the largest RMS|u| of the run so far). Reported
+//!   only (diagnostics.csv): neither controlled nor part of the energy bound, since it
+//!   contains the re-equilibration (measured: bounding E_total's growth by it let an
+//!   instability of bunny:1500 raise E_total by 2–3 % per step).
 //! - **area** and **volume**: their drift in the step, |A^{n+1} − A^n|/|S⁰| and
 //!   |V^{n+1} − V^n|/|Ω⁰| (the exact flow keeps both: inextensibility and the constraint).
 //!
 //! Without history (the first step, τ_{n−1} unknown) the predictor is y^n (r = 0) with the
 //! factor 1/2, a first-order estimate that errs on the large side; a first step from rest
-//! leaves the velocity out (u⁰ = 0 gives est = ½|u¹|, which no τ reduces: the step response
-//! of the flow, resolved from the second step on).
+//! leaves velocity_rel out (u⁰ = 0 makes it ½ whatever τ is).
 
 use crate::fe::geometry::Vec3;
 use crate::scheme::{Diagnostics, State};
@@ -34,8 +45,10 @@ use serde::{Deserialize, Serialize};
 pub struct Estimate {
     /// Normal surface motion, relative to the length scale L.
     pub shape: f64,
-    /// Velocity, relative to its scale.
+    /// Displacement error of the material points from the velocity's error, relative to L.
     pub velocity: f64,
+    /// The velocity's local error relative to the velocity's scale (energy bound only).
+    pub velocity_rel: f64,
     /// Area drift of the step, relative to |S⁰|.
     pub area: f64,
     /// Volume drift of the step, relative to |Ω⁰|.
@@ -43,12 +56,19 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    /// The largest component: the step's relative local error ε.
+    /// The largest controlled component: the step's relative local error ε, which the
+    /// controller holds below the tolerance.
     pub fn max(&self) -> f64 {
         self.shape
             .max(self.velocity)
             .max(self.area)
             .max(self.volume)
+    }
+
+    /// The relative order by which the step may change E_total beyond the energy law: the
+    /// controlled estimate ε (O(τ²)).
+    pub fn energy(&self) -> f64 {
+        self.max()
     }
 }
 
@@ -117,32 +137,32 @@ pub fn estimate(
                 *n,
             )
         }));
+    // u^{n−1}, or u^n itself (the constant predictor) without history.
+    let (prev, ru) = if history && before.u_prev.len() == before.u.len() {
+        (&before.u_prev, r)
+    } else {
+        (&before.u, 0.0)
+    };
+    let du = c * rms(after
+        .u
+        .iter()
+        .zip(&before.u)
+        .zip(prev)
+        .map(|((u1, u0), um)| {
+            let e: Vec3 = std::array::from_fn(|i| u1[i] - u0[i] - ru * (u0[i] - um[i]));
+            crate::fe::geometry::norm(e)
+        }));
     let from_rest = before.u.iter().flatten().all(|&x| x == 0.0);
-    let velocity = if !history && from_rest {
+    let velocity_rel = if !history && from_rest {
         0.0
     } else {
-        // u^{n−1}, or u^n itself (the constant predictor) without history.
-        let (prev, r) = if history && before.u_prev.len() == before.u.len() {
-            (&before.u_prev, r)
-        } else {
-            (&before.u, 0.0)
-        };
-        let d = c * rms(after.u.iter().zip(&before.u).zip(prev).zip(normals).map(
-            |(((u1, u0), um), n)| {
-                let e: Vec3 = std::array::from_fn(|i| u1[i] - u0[i] - r * (u0[i] - um[i]));
-                if std::env::var("FDS_EST_U").is_ok() {
-                    dot(e, *n).abs()
-                } else {
-                    crate::fe::geometry::norm(e)
-                }
-            },
-        ));
         let scale = rms_norm(&before.u).max(rms_norm(&after.u)) + 1e-2 * scales.u_peak;
-        ratio(d, scale)
+        ratio(du, scale)
     };
     Estimate {
         shape: ratio(shape, scales.length),
-        velocity,
+        velocity: ratio(tau * du, scales.length),
+        velocity_rel,
         area: ratio((d_after.area - d_before.area).abs(), scales.area0),
         volume: ratio((d_after.volume - d_before.volume).abs(), scales.volume0),
     }
@@ -188,12 +208,13 @@ mod tests {
                 "{e:?} {want}"
             );
             let scale = f(t).abs().max(f(t + tn).abs());
-            assert!((e.velocity - want / scale).abs() < 1e-12, "{e:?}");
+            assert!((e.velocity_rel - want / scale).abs() < 1e-12, "{e:?}");
+            assert!((e.velocity - tn * want).abs() < 1e-15, "{e:?}");
         }
     }
 
-    /// A first step from rest leaves the velocity out (its step response is not a time
-    /// error that a smaller τ reduces) and takes half the normal motion for the shape.
+    /// A first step from rest leaves velocity_rel out (its step response is not a time
+    /// error that a smaller τ reduces) and takes half the motion for shape and velocity.
     #[test]
     fn first_step_from_rest() {
         let before = State {
@@ -214,7 +235,8 @@ mod tests {
             u_peak: 0.0,
         };
         let e = estimate(&before, &after, &[[0.0, 0.0, 1.0]], 0.1, &d, &d, &scales);
-        assert_eq!(e.velocity, 0.0);
+        assert_eq!(e.velocity_rel, 0.0);
         assert!((e.shape - 0.05).abs() < 1e-15, "{e:?}");
+        assert!((e.velocity - 0.1 * 0.5).abs() < 1e-15, "{e:?}");
     }
 }

@@ -152,21 +152,34 @@ impl Run {
     }
 
     /// The energy law's allowance for one step: E_total^{n+1} ≤ E_total^n (1 + b) plus
-    /// round-off, with b = max(ε_n, ε_{n−1}) the relative local error estimates of this step
-    /// and the one before (O(τ²) for the first-order step; capped by `--max-energy-growth`).
-    /// ε_{n−1} enters because the step is semi-implicit: H^{n+1}, p^{n+1} and the
-    /// divergence-free projection of u^{n+1} are computed on S^n, so the energy after a
-    /// step still carries the previous step's geometry error (measured: after a large step a
-    /// retry with τ → 0 changes E_total by a τ-independent 8.5e−4 on the perturbed sphere).
-    /// The first step with the paper's (K) from a mesh that is not in BGN equilibrium gets
-    /// the cap alone: its tangential jump to equilibrium changes the discrete energy by an
-    /// amount that does not vanish with τ (method §9), not by a time error.
+    /// round-off, with
+    ///
+    ///   b = max(ε_n, ε_{n−1}, ½ (|ΔE_H| + |ΔE_kin|)_{n−1}/E_total),  capped by
+    ///   `--max-energy-growth`,
+    ///
+    /// ε the relative local error estimates of this step and the one before (O(τ²) for the
+    /// first-order step) and ΔE_H, ΔE_kin the last step's changes of the two energies. The last two enter
+    /// because the step is semi-implicit: H^{n+1}, p^{n+1} and the divergence-free
+    /// projection of u^{n+1} are computed on S^n, so E_total after a step still carries the
+    /// previous step's geometry change, a lag that a smaller τ now does not remove
+    /// (measured on the perturbed sphere: after a step of τ = 0.021 a retry with τ → 0 still
+    /// raises E_total by 1.4e−3, while ε_{n−1} = 2.9e−4 and that step moved E_H and E_kin by
+    /// 2.2e−3 of E_total each, in opposite directions). Both energies enter, since each
+    /// carries a lag (H, and the projection of u) and their changes can cancel in E_total.
+    /// With the half, growth cannot persist unnoticed: a step may undo at most half of what
+    /// the one before changed. The first step with the paper's (K) from a mesh that is not in
+    /// BGN equilibrium gets the cap alone: its tangential jump to equilibrium changes the
+    /// discrete energy by an amount that does not vanish with τ (method §9), not by a time
+    /// error.
     fn energy_bound(&self, est: &Estimate, before: &State) -> f64 {
         let cap = self.config.max_energy_growth;
         if before.step == 0 && self.config.mesh_diffusivity.is_none() {
             cap
         } else {
-            est.max().max(self.control.eps_prev).min(cap)
+            est.energy()
+                .max(self.control.eps_prev)
+                .max(0.5 * self.control.de_prev)
+                .min(cap)
         }
     }
 }

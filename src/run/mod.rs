@@ -47,6 +47,16 @@ pub struct Progress<'a> {
     pub d_volume: f64,
 }
 
+/// What the remeshing after a step did: its operations and its relative jumps of area,
+/// volume and E_total.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RemeshEvent {
+    /// Splits, collapses, flips.
+    pub stats: crate::mesh::remesh::RemeshStats,
+    /// (ΔA/A, ΔV/V, ΔE_total/E_total) of the event.
+    pub jumps: [f64; 3],
+}
+
 /// A set-up run.
 pub struct Run {
     /// Resolved configuration.
@@ -68,6 +78,8 @@ pub struct Run {
     pub extrema: Extrema,
     /// The step-size controller's memory (adaptive runs; carried through checkpoints).
     pub control: controller::ControllerState,
+    /// Remeshing thresholds (from the initial mesh), when remeshing is on.
+    pub remesh: Option<crate::mesh::remesh::RemeshParams>,
     csv: CsvWriter,
     frames: Frames,
     started: Instant,
@@ -90,6 +102,17 @@ fn machinery(
     let mut notices = Vec::new();
     let backend = choose_backend(config, surface, &mut stepper, &mut notices)?;
     Ok((stepper, backend, notices))
+}
+
+/// The drift correction's targets: the initial area, and the initial volume where the
+/// constraint holds it.
+fn targets(config: &RunConfig, d0: &Diagnostics) -> Option<crate::scheme::step::InvariantTargets> {
+    config
+        .hold_invariants
+        .then_some(crate::scheme::step::InvariantTargets {
+            area: d0.area,
+            volume: d0.volume,
+        })
 }
 
 impl Run {
@@ -148,6 +171,10 @@ impl Run {
         }
         let diag0 =
             diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
+        let remesh = config
+            .remesh
+            .then(|| crate::mesh::remesh::RemeshParams::from_initial(&surface));
+        stepper.targets = targets(&config, &diag0);
         let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
             path: config.out.display().to_string(),
             msg: e.to_string(),
@@ -156,6 +183,7 @@ impl Run {
         let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
         let frames = Frames::new(&config.out, config.vtu);
         let mut run = Self {
+            remesh,
             nodes0: surface.nodes.clone(),
             surface,
             state,
@@ -190,6 +218,7 @@ impl Run {
                 bound: 0.0,
                 est_seconds: 0.0,
             },
+            &RemeshEvent::default(),
         )?;
         run.write_frame()?;
         Ok(run)
@@ -222,11 +251,27 @@ impl Run {
             config.steps = steps as usize;
         }
         let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
+        if let Some(tris) = &ck.triangles {
+            // A remeshed run: its own triangulation, numbered as when it was written.
+            surface = surface.with_triangles(tris.clone(), &ck.nodes);
+            if surface.velocity.n_nodes != ck.nodes.len() {
+                return Err(checkpoint::CheckpointError::Invalid {
+                    path: dir.join(checkpoint::FILE).display().to_string(),
+                    msg: format!(
+                        "its triangulation has {} P_k nodes, its state {}",
+                        surface.velocity.n_nodes,
+                        ck.nodes.len()
+                    ),
+                }
+                .into());
+            }
+        }
         surface.nodes = ck.nodes.clone();
         let params = config.step_params();
         let re_el = ReferenceElement::new(config.order);
         let (mut stepper, backend, notices) = machinery(&config, &surface, params)?;
         stepper.params.tau = ck.tau;
+        stepper.targets = targets(&config, &ck.diag0);
         let diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
             .map_err(StepError::from)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -241,6 +286,7 @@ impl Run {
             diag0: ck.diag0,
             extrema: ck.extrema,
             control: ck.control,
+            remesh: ck.remesh,
             csv,
             frames,
             config,
@@ -252,7 +298,12 @@ impl Run {
         })
     }
 
-    fn write_row(&mut self, r: &StepReport, c: &guard::Checked) -> Result<(), RunError> {
+    fn write_row(
+        &mut self,
+        r: &StepReport,
+        c: &guard::Checked,
+        event: &RemeshEvent,
+    ) -> Result<(), RunError> {
         let d = &self.diag;
         let d0 = &self.diag0;
         let max_u = self.state.u.iter().map(|&u| norm(u)).fold(0.0, f64::max);
@@ -287,6 +338,9 @@ impl Run {
             est: c.est,
             e_bound: c.bound,
             rejected: self.extrema.rejected_steps,
+            remesh: event.stats,
+            remesh_jumps: event.jumps,
+            triangles: self.surface.n_cells(),
         };
         self.csv.write(&row)?;
         Ok(())
@@ -312,9 +366,88 @@ impl Run {
                 wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
                 tau: self.stepper.params.tau,
                 control: self.control,
+                remesh: self.remesh,
+                triangles: self.remesh.map(|_| self.surface.flat.triangles.clone()),
             },
         )?;
         Ok(())
+    }
+
+    /// Remeshes the current surface if an element left the size or shape bounds: the
+    /// fields (u, Y, u^{n−1}, X⁰, H, p) go with it, the stepper is rebuilt on the new
+    /// triangulation (pattern, analysis, element loop), and the diagnostics are re-taken.
+    fn remesh_if_needed(&mut self) -> Result<RemeshEvent, RunError> {
+        let Some(params) = self.remesh else {
+            return Ok(RemeshEvent::default());
+        };
+        let t = Instant::now();
+        let fields = crate::mesh::remesh::Fields {
+            vectors: vec![
+                std::mem::take(&mut self.state.u),
+                std::mem::take(&mut self.state.y),
+                std::mem::take(&mut self.state.u_prev),
+                std::mem::take(&mut self.nodes0),
+            ],
+            scalars: vec![std::mem::take(&mut self.state.h)],
+            pressure: vec![std::mem::take(&mut self.state.p)],
+        };
+        let done = crate::mesh::remesh::remesh(&self.surface, &params, &fields);
+        let Some((surface, moved, stats)) = done else {
+            // Nothing to do: the fields go back untouched.
+            let mut f = fields;
+            self.state.p = f.pressure.pop().unwrap_or_default();
+            self.state.h = f.scalars.pop().unwrap_or_default();
+            self.nodes0 = f.vectors.pop().unwrap_or_default();
+            self.state.u_prev = f.vectors.pop().unwrap_or_default();
+            self.state.y = f.vectors.pop().unwrap_or_default();
+            self.state.u = f.vectors.pop().unwrap_or_default();
+            return Ok(RemeshEvent::default());
+        };
+        let mut f = moved;
+        self.state.p = f.pressure.pop().unwrap_or_default();
+        self.state.h = f.scalars.pop().unwrap_or_default();
+        self.nodes0 = f.vectors.pop().unwrap_or_default();
+        self.state.u_prev = f.vectors.pop().unwrap_or_default();
+        self.state.y = f.vectors.pop().unwrap_or_default();
+        self.state.u = f.vectors.pop().unwrap_or_default();
+        self.surface = surface;
+        let before = self.diag;
+        let tau = self.stepper.params.tau;
+        let (mut stepper, _backend, _notices) =
+            machinery(&self.config, &self.surface, self.config.step_params())?;
+        stepper.params.tau = tau;
+        stepper.targets = targets(&self.config, &self.diag0);
+        self.stepper = stepper;
+        self.diag = diagnostics(
+            &self.surface,
+            &self.re_el,
+            &self.state,
+            self.config.re,
+            self.config.be,
+        )
+        .map_err(StepError::from)?;
+        let rel = |a: f64, b: f64| (a - b) / b.abs().max(f64::MIN_POSITIVE);
+        let event = RemeshEvent {
+            stats,
+            jumps: [
+                rel(self.diag.area, before.area),
+                rel(self.diag.volume, before.volume),
+                rel(self.diag.e_total, before.e_total),
+            ],
+        };
+        let e = &mut self.extrema;
+        e.remesh_events += 1;
+        e.remesh_splits += stats.splits;
+        e.remesh_collapses += stats.collapses;
+        e.remesh_flips += stats.flips;
+        for (m, j) in e.remesh_max_jump.iter_mut().zip(event.jumps) {
+            *m = m.max(j.abs());
+        }
+        // The energy law continues from the remeshed surface's energy.
+        e.last_e_total = self.diag.e_total;
+        e.q_s_max = e.q_s_max.max(self.diag.q_s);
+        e.seconds.remesh += t.elapsed().as_secs_f64();
+        Ok(event)
     }
 
     /// Whether the run has reached its end (T for adaptive runs, the step count otherwise).
@@ -327,13 +460,18 @@ impl Run {
     }
 
     /// The next time at which an adaptive step must end: the next extra output time, the
-    /// next regular frame time (T/20 apart), the next checkpoint time (T/10 apart), or T.
+    /// next regular frame time (T/20 apart, when VTU frames are on), or T.
     fn next_landing(&self) -> f64 {
         let t = self.state.t;
         let eps = 1e-12 * self.config.t_end;
         let t_end = self.config.t_end;
         let grid = |dt: f64| ((t + eps) / dt).floor() * dt + dt;
-        let mut next = t_end.min(grid(t_end / 20.0));
+        // Regular frames are landed on only when they are written.
+        let mut next = if self.config.vtu {
+            t_end.min(grid(t_end / 20.0))
+        } else {
+            t_end
+        };
         if let Some(&o) = self.config.output_times.iter().find(|&&o| o > t + eps) {
             next = next.min(o);
         }
@@ -457,12 +595,18 @@ impl Run {
             match (verdict, decision) {
                 (Ok((r, checked)), Ok(controller::Decision::Accept { next_tau })) => {
                     self.control.tau_next = next_tau;
-                    self.control.eps_prev = checked.est.max();
+                    self.control.eps_prev = checked.est.energy();
+                    // E_H and E_kin each carry the lag (H and the projection of u), and
+                    // their changes can cancel in E_total: the sum of both.
+                    self.control.de_prev = ((self.diag.e_helfrich - good_diag.e_helfrich).abs()
+                        + (self.diag.e_kinetic - good_diag.e_kinetic).abs())
+                        / good_diag.e_total.abs().max(f64::MIN_POSITIVE);
                     self.control.u_peak =
                         self.control.u_peak.max(estimate::rms_norm(&self.state.u));
                     self.account(&r);
                     self.extrema.seconds.estimate += checked.est_seconds;
-                    self.write_row(&r, &checked)?;
+                    let event = self.remesh_if_needed()?;
+                    self.write_row(&r, &checked, &event)?;
                     let n = self.state.step;
                     if self.frame_due(good_state.t) {
                         self.write_frame()?;

@@ -22,6 +22,9 @@ pub struct Seconds {
     /// Attempts the controller or the guard rejected (their whole step).
     #[serde(default)]
     pub rejected: f64,
+    /// Remeshing, the rebuilt stepper included.
+    #[serde(default)]
+    pub remesh: f64,
 }
 
 /// Running extrema kept for the summary (and carried through checkpoints).
@@ -53,6 +56,21 @@ pub struct Extrema {
     /// Smallest τ of an accepted step.
     #[serde(default)]
     pub tau_min_used: f64,
+    /// Remeshing events (steps after which the mesh changed).
+    #[serde(default)]
+    pub remesh_events: usize,
+    /// Edges split over the run.
+    #[serde(default)]
+    pub remesh_splits: usize,
+    /// Edges collapsed over the run.
+    #[serde(default)]
+    pub remesh_collapses: usize,
+    /// Edges flipped over the run.
+    #[serde(default)]
+    pub remesh_flips: usize,
+    /// Largest |relative jump| of area, volume and E_total in one remeshing event.
+    #[serde(default)]
+    pub remesh_max_jump: [f64; 3],
 }
 
 /// summary.json.
@@ -118,6 +136,10 @@ pub struct Summary {
     pub rejected_steps: usize,
     /// Smallest τ used.
     pub tau_min_used: f64,
+    /// Remeshing events, and the splits, collapses and flips they made.
+    pub remesh: [usize; 4],
+    /// Largest |relative jump| of area, volume and E_total in one remeshing event.
+    pub remesh_max_jump: [f64; 3],
     /// Final |∫ u| (linear momentum).
     pub momentum_final: f64,
     /// max |X − X⁰|.
@@ -184,6 +206,13 @@ impl Run {
             } else {
                 self.config.tau
             },
+            remesh: [
+                e.remesh_events,
+                e.remesh_splits,
+                e.remesh_collapses,
+                e.remesh_flips,
+            ],
+            remesh_max_jump: e.remesh_max_jump,
             momentum_final: norm(d.momentum),
             max_displacement: e.max_displacement,
             wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),

@@ -121,6 +121,19 @@ fn scatter_all(
     }
 }
 
+/// The initial area and volume that a step with drift correction steers back to
+/// (method §10): (D) becomes (div_P u, q) = g (1, q) with g = (|S⁰| − |S^n|)/(τ |S^n|), and
+/// λ makes ∫ u·ν = (|Ω⁰| − |Ω^n|)/τ instead of 0. Both right-hand sides vanish on the exact
+/// flow (it keeps both), so the scheme stays consistent; the O(τ²) drift of a step is
+/// removed by the next instead of accumulating.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InvariantTargets {
+    /// |S⁰|.
+    pub area: f64,
+    /// |Ω⁰|.
+    pub volume: f64,
+}
+
 /// Everything that is built once per run and reused every step.
 pub struct Stepper {
     /// Reference element.
@@ -142,6 +155,8 @@ pub struct Stepper {
     pub rhs: Vec<f64>,
     /// Step parameters.
     pub params: StepParams,
+    /// Drift correction of area and volume (None: the paper's (D) and ∫u·ν = 0).
+    pub targets: Option<InvariantTargets>,
     last_scatter_s: f64,
 }
 
@@ -181,6 +196,7 @@ impl Stepper {
             dofs,
             solver,
             params,
+            targets: None,
             last_scatter_s: 0.0,
         })
     }
@@ -287,6 +303,17 @@ impl Stepper {
     ) -> Result<StepReport, StepError> {
         let t0 = Instant::now();
         self.assemble(surface, state)?;
+        let mut volume_rate = 0.0;
+        if let Some(tg) = self.targets {
+            let (area, volume) = crate::measure::area_volume(surface, &self.re)
+                .ok_or(DegenerateElement { element: 0 })?;
+            let g = (tg.area - area) / (self.params.tau * area);
+            let nv = surface.velocity.n_nodes;
+            for (j, w) in pressure_integrals(surface, &self.re)?.iter().enumerate() {
+                self.rhs[FIELDS * nv + j] += g * w;
+            }
+            volume_rate = (tg.volume - volume) / self.params.tau;
+        }
         let t1 = Instant::now();
         // With reuse on, this keeps the last LU unless a refactorization is due.
         self.solver.factor(&self.values)?;
@@ -314,7 +341,7 @@ impl Stepper {
             if phid.abs() < LAMBDA_GUARD_EPS * p.tau * area {
                 report.lambda_guarded = true;
             } else {
-                lambda = -phi0 / phid;
+                lambda = (volume_rate - phi0) / phid;
             }
             let (x0, xd) = self.rhs.split_at_mut(n);
             for (a, b) in x0.iter_mut().zip(xd.iter()) {
@@ -323,7 +350,7 @@ impl Stepper {
         }
         let x = &self.rhs[..n];
         report.lambda = lambda;
-        report.phi = dotw(x).abs();
+        report.phi = (dotw(x) - volume_rate).abs();
         let nv = surface.velocity.n_nodes;
         state.u_prev.clone_from(&state.u);
         for g in 0..nv {
@@ -357,6 +384,37 @@ impl Stepper {
         ];
         Ok(report)
     }
+}
+
+/// ∫ q_j over the current surface for every P_{k−1} basis function q_j (the load of a
+/// constant right-hand side in (D)), summed in element order.
+pub fn pressure_integrals(
+    surface: &Surface,
+    re: &ReferenceElement,
+) -> Result<Vec<f64>, DegenerateElement> {
+    let parts: Result<Vec<Vec<f64>>, DegenerateElement> = (0..surface.n_cells())
+        .into_par_iter()
+        .map_init(Vec::new, |nodes, e| {
+            surface.cell_nodes(e, nodes);
+            let geo = crate::fe::geometry::ElementGeometry::compute(re, nodes)
+                .ok_or(DegenerateElement { element: e })?;
+            let np = surface.pressure.per_cell;
+            let mut w = vec![0.0; np];
+            for (q, g) in geo.points.iter().enumerate() {
+                for (c, wc) in w.iter_mut().enumerate() {
+                    *wc += re.pressure_values[q][c] * g.da;
+                }
+            }
+            Ok(w)
+        })
+        .collect();
+    let mut out = vec![0.0; surface.pressure.n_nodes];
+    for (e, w) in parts?.iter().enumerate() {
+        for (&j, wj) in surface.pressure.cell(e).iter().zip(w) {
+            out[j] += wj;
+        }
+    }
+    Ok(out)
 }
 
 /// (‖div_P u‖_{L²}, ∫|u|) on the current surface.

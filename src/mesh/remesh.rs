@@ -1,0 +1,796 @@
+//! Local remeshing of the curved P_k surface (method §10): edge splits, collapses and flips
+//! driven by element size and shape, with the P_k geometry rebuilt on the current curved
+//! surface and the P_k / P_{k−1} fields carried over by evaluating them there.
+//!
+//! BGN redistribution keeps the nodes tangentially well spread, but it cannot add or remove
+//! elements: where the flow stretches or compresses the surface (the bunny's ears and face)
+//! element sizes drift apart and q_S = max h_T / min h_T grows without bound (measured:
+//! docs/results/adaptive.md). As Mem3DG does on linear meshes, edges longer than `l_hi` are
+//! split, edges shorter than `l_lo` collapsed, and an edge whose two triangles are badly
+//! shaped is flipped when that improves them. With l_hi/l_lo fixed, every h_T stays in
+//! [l_lo, l_hi] after a pass, so q_S ≤ l_hi/l_lo.
+//!
+//! Every new node sits at a point of the *old* curved surface, given as (old triangle,
+//! barycentric coordinates), and takes the old P_k map and the old fields there:
+//!
+//! - a **split** of edge (a, b) puts the new vertex at the curved edge's midpoint; each half
+//!   of a split triangle is an affine sub-triangle of the old one in reference coordinates,
+//!   and a degree-k polynomial restricted to it is again of degree k, so the new P_k
+//!   geometry and fields are the old ones exactly (area, volume, E_H, E_kin unchanged to
+//!   round-off);
+//! - a **collapse** of (a, b) moves a to the curved edge's midpoint and removes b, and a
+//!   **flip** replaces the diagonal of two triangles; the triangles they touch cover the old
+//!   surface differently, so their nodes are the closest points on the old curved triangles
+//!   underneath (Gauss–Newton on the curved triangle, as `mesh::distance`) of their flat
+//!   positions, and the fields are evaluated there: an O(h^{k+1}) change of the surface,
+//!   which is why collapses and flips are driven by need, not by a Delaunay criterion.
+//!
+//! Hand-written: the remeshers of the field (Mem3DG's, CGAL's, libigl's, pmp's) work on
+//! linear triangles; none rebuilds curved P_k elements with a field transfer.
+
+use crate::fe::basis::LagrangeBasis;
+use crate::fe::geometry::{cross, dot, norm, Vec3};
+use crate::mesh::lagrange::number_nodes;
+use crate::mesh::{Surface, TriMesh};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// When to split, collapse and flip.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RemeshParams {
+    /// Split edges longer than this.
+    pub l_hi: f64,
+    /// Collapse edges shorter than this.
+    pub l_lo: f64,
+    /// Flip an edge when a triangle beside it has q_T (longest/shortest edge) above this
+    /// and the flip lowers the larger q_T of the pair.
+    pub q_t_max: f64,
+}
+
+impl RemeshParams {
+    /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_lo = min h_T / 2, so the
+    /// remeshed surface keeps q_S ≤ 3 q_S(0); q_T above max(2 q_T,max(0), 3) calls a flip.
+    pub fn from_initial(surface: &Surface) -> Self {
+        let (h_max, q_s, q_t) = surface.edge_stats();
+        let h_min = h_max / q_s;
+        Self {
+            l_hi: 1.5 * h_max,
+            l_lo: 0.5 * h_min,
+            q_t_max: (2.0 * q_t).max(3.0),
+        }
+    }
+}
+
+/// What one remeshing pass did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RemeshStats {
+    /// Edges split.
+    pub splits: usize,
+    /// Edges collapsed.
+    pub collapses: usize,
+    /// Edges flipped.
+    pub flips: usize,
+}
+
+impl RemeshStats {
+    /// Whether anything changed.
+    pub fn any(&self) -> bool {
+        self.splits + self.collapses + self.flips > 0
+    }
+}
+
+/// The fields that travel with the surface: P_k vector fields (u, Y, u^{n−1}, X⁰ …), P_k
+/// scalar fields (H) and P_{k−1} scalar fields (p). Empty vectors stay empty.
+#[derive(Clone, Debug, Default)]
+pub struct Fields {
+    /// P_k vector fields.
+    pub vectors: Vec<Vec<Vec3>>,
+    /// P_k scalar fields.
+    pub scalars: Vec<Vec<f64>>,
+    /// P_{k−1} scalar fields.
+    pub pressure: Vec<Vec<f64>>,
+}
+
+/// Where a current triangle lies on the old surface.
+#[derive(Clone, Debug)]
+enum Chart {
+    /// Inside old triangle `old`, its vertices at these old barycentric coordinates.
+    Exact { old: usize, bary: [[f64; 3]; 3] },
+    /// Somewhere on these old triangles: nodes are projected.
+    Project(Vec<usize>),
+}
+
+impl Chart {
+    fn olds(&self) -> Vec<usize> {
+        match self {
+            Chart::Exact { old, .. } => vec![*old],
+            Chart::Project(c) => c.clone(),
+        }
+    }
+}
+
+/// A point of the old surface.
+#[derive(Clone, Copy, Debug)]
+struct OldPoint {
+    tri: usize,
+    bary: [f64; 3],
+}
+
+struct Work<'a> {
+    old: &'a Surface,
+    basis: LagrangeBasis,
+    tris: Vec<[usize; 3]>,
+    charts: Vec<Chart>,
+    /// Current vertex positions and where they sit on the old surface.
+    pos: Vec<Vec3>,
+    at: Vec<OldPoint>,
+    alive: Vec<bool>,
+}
+
+fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn mix3(b: [f64; 3], p: [[f64; 3]; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| b[0] * p[0][i] + b[1] * p[1][i] + b[2] * p[2][i])
+}
+
+impl<'a> Work<'a> {
+    fn eval_pos(&self, p: OldPoint) -> Vec3 {
+        let ev = self.basis.eval([p.bary[1], p.bary[2]]);
+        let cell = self.old.velocity.cell(p.tri);
+        let mut x = [0.0; 3];
+        for (a, &g) in cell.iter().enumerate() {
+            for c in 0..3 {
+                x[c] += ev.values[a] * self.old.nodes[g][c];
+            }
+        }
+        x
+    }
+
+    /// The closest point to `p` on the old curved triangles `cands`.
+    fn project(&self, cands: &[usize], p: Vec3) -> OldPoint {
+        let mut best = (
+            f64::INFINITY,
+            OldPoint {
+                tri: cands[0],
+                bary: [1.0 / 3.0; 3],
+            },
+        );
+        for &t in cands {
+            let cell = self.old.velocity.cell(t);
+            let mut xi = [1.0 / 3.0, 1.0 / 3.0];
+            for _ in 0..30 {
+                let ev = self.basis.eval(xi);
+                let (mut x, mut a1, mut a2) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+                for (a, &g) in cell.iter().enumerate() {
+                    let n = self.old.nodes[g];
+                    for c in 0..3 {
+                        x[c] += ev.values[a] * n[c];
+                        a1[c] += ev.grads[a][0] * n[c];
+                        a2[c] += ev.grads[a][1] * n[c];
+                    }
+                }
+                let r = sub(x, p);
+                let d = norm(r);
+                if d < best.0 {
+                    best = (
+                        d,
+                        OldPoint {
+                            tri: t,
+                            bary: [1.0 - xi[0] - xi[1], xi[0], xi[1]],
+                        },
+                    );
+                }
+                let (g11, g12, g22) = (dot(a1, a1), dot(a1, a2), dot(a2, a2));
+                let det = g11 * g22 - g12 * g12;
+                if det <= 0.0 {
+                    break;
+                }
+                let (b1, b2) = (-dot(a1, r), -dot(a2, r));
+                let step = [(g22 * b1 - g12 * b2) / det, (g11 * b2 - g12 * b1) / det];
+                let next = clamp_to_triangle([xi[0] + step[0], xi[1] + step[1]]);
+                let moved = (next[0] - xi[0]).abs() + (next[1] - xi[1]).abs();
+                xi = next;
+                if moved < 1e-15 {
+                    break;
+                }
+            }
+        }
+        best.1
+    }
+
+    /// The old point of barycentric `b` in current triangle `t`.
+    fn locate(&self, t: usize, b: [f64; 3]) -> OldPoint {
+        match &self.charts[t] {
+            Chart::Exact { old, bary } => OldPoint {
+                tri: *old,
+                bary: mix3(b, *bary),
+            },
+            Chart::Project(c) => {
+                let v = self.tris[t];
+                let flat = mix3(b, [self.pos[v[0]], self.pos[v[1]], self.pos[v[2]]]);
+                self.project(c, flat)
+            }
+        }
+    }
+
+    fn edge_len(&self, a: usize, b: usize) -> f64 {
+        norm(sub(self.pos[a], self.pos[b]))
+    }
+
+    fn q_t(&self, t: [usize; 3]) -> f64 {
+        let l = [
+            self.edge_len(t[0], t[1]),
+            self.edge_len(t[1], t[2]),
+            self.edge_len(t[2], t[0]),
+        ];
+        l.iter().cloned().fold(0.0, f64::max) / l.iter().cloned().fold(f64::INFINITY, f64::min)
+    }
+
+    fn normal(&self, t: [usize; 3]) -> Vec3 {
+        cross(
+            sub(self.pos[t[1]], self.pos[t[0]]),
+            sub(self.pos[t[2]], self.pos[t[0]]),
+        )
+    }
+
+    /// Edge → the (alive) triangles that hold it, in a deterministic order.
+    fn edges(&self) -> BTreeMap<(usize, usize), Vec<usize>> {
+        let mut m: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
+        for (i, t) in self.tris.iter().enumerate() {
+            for e in 0..3 {
+                let (a, b) = (t[e], t[(e + 1) % 3]);
+                m.entry((a.min(b), a.max(b))).or_default().push(i);
+            }
+        }
+        m
+    }
+
+    /// Rotates triangle t so that it reads (a, b, c) with a, b the given edge in its own
+    /// direction; returns the local indices (ia, ib, ic).
+    fn local(&self, t: usize, a: usize, b: usize) -> Option<(usize, usize, usize)> {
+        let v = self.tris[t];
+        (0..3).find_map(|i| {
+            let j = (i + 1) % 3;
+            let k = (i + 2) % 3;
+            ((v[i] == a && v[j] == b) || (v[i] == b && v[j] == a)).then_some((i, j, k))
+        })
+    }
+
+    /// A sub-chart: the triangle's chart restricted to the triangle of its own barycentrics
+    /// `b` (one per new vertex).
+    fn sub_chart(&self, t: usize, b: [[f64; 3]; 3]) -> Chart {
+        match &self.charts[t] {
+            Chart::Exact { old, bary } => Chart::Exact {
+                old: *old,
+                bary: [mix3(b[0], *bary), mix3(b[1], *bary), mix3(b[2], *bary)],
+            },
+            Chart::Project(c) => Chart::Project(c.clone()),
+        }
+    }
+
+    fn split_pass(&mut self, l_hi: f64) -> usize {
+        let mut edges: Vec<((usize, usize), Vec<usize>)> = self
+            .edges()
+            .into_iter()
+            .filter(|((a, b), ts)| ts.len() == 2 && self.edge_len(*a, *b) > l_hi)
+            .collect();
+        // Longest first; ties by the edge's vertices.
+        edges.sort_by(|x, y| {
+            self.edge_len(y.0 .0, y.0 .1)
+                .total_cmp(&self.edge_len(x.0 .0, x.0 .1))
+                .then(x.0.cmp(&y.0))
+        });
+        let mut touched = vec![false; self.tris.len()];
+        let mut count = 0;
+        for ((a, b), ts) in edges {
+            if ts.iter().any(|&t| touched[t]) {
+                continue;
+            }
+            // The new vertex: the curved edge's midpoint, seen from the first triangle.
+            let t0 = ts[0];
+            let Some((ia, ib, _)) = self.local(t0, a, b) else {
+                continue;
+            };
+            let mut bm = [0.0; 3];
+            bm[ia] = 0.5;
+            bm[ib] = 0.5;
+            let at = self.locate(t0, bm);
+            let m = self.pos.len();
+            self.pos.push(self.eval_pos(at));
+            self.at.push(at);
+            self.alive.push(true);
+            for &t in &ts {
+                let Some((i, j, k)) = self.local(t, a, b) else {
+                    continue;
+                };
+                let v = self.tris[t];
+                let e = |l: usize| {
+                    let mut x = [0.0; 3];
+                    x[l] = 1.0;
+                    x
+                };
+                let mut mid = [0.0; 3];
+                mid[i] = 0.5;
+                mid[j] = 0.5;
+                // (v_i, m, v_k) and (m, v_j, v_k): orientation of (v_i, v_j, v_k) kept.
+                let c1 = self.sub_chart(t, [e(i), mid, e(k)]);
+                let c2 = self.sub_chart(t, [mid, e(j), e(k)]);
+                self.tris[t] = [v[i], m, v[k]];
+                self.charts[t] = c1;
+                self.tris.push([m, v[j], v[k]]);
+                self.charts.push(c2);
+                touched[t] = true;
+                touched.push(true);
+            }
+            count += 1;
+        }
+        count
+    }
+
+    fn vertex_tris(&self) -> Vec<Vec<usize>> {
+        let mut vt = vec![Vec::new(); self.pos.len()];
+        for (i, t) in self.tris.iter().enumerate() {
+            for &v in t {
+                vt[v].push(i);
+            }
+        }
+        vt
+    }
+
+    fn collapse_pass(&mut self, l_lo: f64, l_hi: f64) -> usize {
+        // The edges of every triangle whose h_T (longest edge) fell below l_lo, shortest
+        // first (q_S is a ratio of h_T, so that is what must stay above l_lo); when one
+        // cannot be collapsed (link condition, fold-over, a new edge above l_hi) the next of
+        // the same triangle is tried.
+        let mut edges: Vec<(usize, usize)> = self
+            .tris
+            .iter()
+            .filter(|t| (0..3).all(|e| self.edge_len(t[e], t[(e + 1) % 3]) < l_lo))
+            .flat_map(|t| (0..3).map(|e| (t[e].min(t[(e + 1) % 3]), t[e].max(t[(e + 1) % 3]))))
+            .collect::<BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        edges.sort_by(|x, y| {
+            self.edge_len(x.0, x.1)
+                .total_cmp(&self.edge_len(y.0, y.1))
+                .then(x.cmp(y))
+        });
+        let mut touched = vec![false; self.tris.len()];
+        let mut dead_tri = vec![false; self.tris.len()];
+        let mut count = 0;
+        for (a, b) in edges {
+            let vt = self.vertex_tris();
+            let ring: Vec<usize> = vt[a]
+                .iter()
+                .chain(&vt[b])
+                .copied()
+                .filter(|&t| !dead_tri[t])
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect();
+            if ring.iter().any(|&t| touched[t]) || !self.alive[a] || !self.alive[b] {
+                continue;
+            }
+            let shared: Vec<usize> = ring
+                .iter()
+                .copied()
+                .filter(|&t| self.tris[t].contains(&a) && self.tris[t].contains(&b))
+                .collect();
+            if shared.len() != 2 {
+                continue;
+            }
+            // Link condition: a and b share exactly the two opposite vertices.
+            let nbrs = |v: usize| -> BTreeSet<usize> {
+                ring.iter()
+                    .filter(|&&t| self.tris[t].contains(&v))
+                    .flat_map(|&t| self.tris[t])
+                    .filter(|&w| w != v)
+                    .collect()
+            };
+            let (na, nb) = (nbrs(a), nbrs(b));
+            let common: Vec<usize> = na.intersection(&nb).copied().collect();
+            if common.len() != 2 || na.len() < 4 || nb.len() < 4 {
+                continue;
+            }
+            let Some((ia, ib, _)) = self.local(shared[0], a, b) else {
+                continue;
+            };
+            let mut bm = [0.0; 3];
+            bm[ia] = 0.5;
+            bm[ib] = 0.5;
+            let at = self.locate(shared[0], bm);
+            let new_pos = self.eval_pos(at);
+            // The triangles that stay, with b renamed a, must keep their orientation and
+            // their edges short enough.
+            let old_pos = self.pos[a];
+            self.pos[a] = new_pos;
+            let mut ok = true;
+            for &t in ring.iter().filter(|t| !shared.contains(t)) {
+                let before = {
+                    let v = self.tris[t];
+                    let p = |w: usize| if w == a { old_pos } else { self.pos[w] };
+                    cross(sub(p(v[1]), p(v[0])), sub(p(v[2]), p(v[0])))
+                };
+                let v = self.tris[t].map(|w| if w == b { a } else { w });
+                let after = self.normal(v);
+                let long = (0..3).any(|e| self.edge_len(v[e], v[(e + 1) % 3]) > l_hi);
+                if dot(before, after) <= 0.25 * norm(before) * norm(after) || long {
+                    ok = false;
+                    break;
+                }
+            }
+            if !ok {
+                self.pos[a] = old_pos;
+                continue;
+            }
+            self.at[a] = at;
+            let olds: Vec<usize> = ring
+                .iter()
+                .flat_map(|&t| self.charts[t].olds())
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect();
+            for &t in &ring {
+                touched[t] = true;
+                if shared.contains(&t) {
+                    dead_tri[t] = true;
+                    continue;
+                }
+                self.tris[t] = self.tris[t].map(|w| if w == b { a } else { w });
+                self.charts[t] = Chart::Project(olds.clone());
+            }
+            self.alive[b] = false;
+            count += 1;
+        }
+        // Drop the removed triangles.
+        let mut i = 0;
+        self.tris.retain(|_| {
+            i += 1;
+            !dead_tri[i - 1]
+        });
+        let mut i = 0;
+        self.charts.retain(|_| {
+            i += 1;
+            !dead_tri[i - 1]
+        });
+        count
+    }
+
+    fn flip_pass(&mut self, q_t_max: f64) -> usize {
+        let edges: Vec<((usize, usize), Vec<usize>)> = self
+            .edges()
+            .into_iter()
+            .filter(|(_, ts)| ts.len() == 2)
+            .collect();
+        let existing: BTreeSet<(usize, usize)> = edges.iter().map(|(e, _)| *e).collect();
+        let mut added: BTreeSet<(usize, usize)> = BTreeSet::new();
+        let mut touched = vec![false; self.tris.len()];
+        let mut count = 0;
+        for ((a, b), ts) in edges {
+            let (t1, t2) = (ts[0], ts[1]);
+            if touched[t1] || touched[t2] {
+                continue;
+            }
+            let q_old = self.q_t(self.tris[t1]).max(self.q_t(self.tris[t2]));
+            if q_old <= q_t_max {
+                continue;
+            }
+            let Some((i1, j1, k1)) = self.local(t1, a, b) else {
+                continue;
+            };
+            let Some((_, _, k2)) = self.local(t2, a, b) else {
+                continue;
+            };
+            let (v1, v2) = (self.tris[t1], self.tris[t2]);
+            let (p, q, c, d) = (v1[i1], v1[j1], v1[k1], v2[k2]);
+            let key = (c.min(d), c.max(d));
+            if c == d || existing.contains(&key) || added.contains(&key) {
+                continue;
+            }
+            // t1 = (p, q, c) and t2 = (q, p, d), counter-clockwise; the flipped pair
+            // (p, d, c), (d, q, c) keeps that orientation.
+            let n1 = [p, d, c];
+            let n2 = [d, q, c];
+            let q_new = self.q_t(n1).max(self.q_t(n2));
+            let (o1, o2) = (self.normal(v1), self.normal(v2));
+            let (m1, m2) = (self.normal(n1), self.normal(n2));
+            let nearly_flat = dot(o1, o2) > 0.8 * norm(o1) * norm(o2);
+            let oriented = dot(m1, o1) > 0.0 && dot(m2, o1) > 0.0 && dot(m1, m2) > 0.0;
+            if q_new >= q_old || !nearly_flat || !oriented {
+                continue;
+            }
+            let olds: Vec<usize> = self.charts[t1]
+                .olds()
+                .into_iter()
+                .chain(self.charts[t2].olds())
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect();
+            self.tris[t1] = n1;
+            self.tris[t2] = n2;
+            self.charts[t1] = Chart::Project(olds.clone());
+            self.charts[t2] = Chart::Project(olds);
+            touched[t1] = true;
+            touched[t2] = true;
+            added.insert(key);
+            count += 1;
+        }
+        count
+    }
+}
+
+/// One remeshing pass over `surface` (splits, then collapses, then flips); `None` when no
+/// edge needs it. Returns the new surface and `fields` carried over to it.
+pub fn remesh(
+    surface: &Surface,
+    params: &RemeshParams,
+    fields: &Fields,
+) -> Option<(Surface, Fields, RemeshStats)> {
+    let nv = surface.flat.vertices.len();
+    let unit = |l: usize| {
+        let mut b = [0.0; 3];
+        b[l] = 1.0;
+        b
+    };
+    let mut w = Work {
+        old: surface,
+        basis: LagrangeBasis::new(surface.order()),
+        tris: surface.flat.triangles.clone(),
+        charts: (0..surface.n_cells())
+            .map(|t| Chart::Exact {
+                old: t,
+                bary: [unit(0), unit(1), unit(2)],
+            })
+            .collect(),
+        pos: surface.nodes[..nv].to_vec(),
+        at: vec![
+            OldPoint {
+                tri: 0,
+                bary: [1.0, 0.0, 0.0]
+            };
+            nv
+        ],
+        alive: vec![true; nv],
+    };
+    for (t, tri) in surface.flat.triangles.iter().enumerate() {
+        for (l, &v) in tri.iter().enumerate() {
+            w.at[v] = OldPoint {
+                tri: t,
+                bary: unit(l),
+            };
+        }
+    }
+    let mut stats = RemeshStats::default();
+    for _ in 0..4 {
+        let s = w.split_pass(params.l_hi);
+        stats.splits += s;
+        if s == 0 {
+            break;
+        }
+    }
+    stats.collapses += w.collapse_pass(params.l_lo, params.l_hi);
+    stats.flips += w.flip_pass(params.q_t_max);
+    if !stats.any() {
+        return None;
+    }
+    // Compact the vertices.
+    let mut map = vec![usize::MAX; w.pos.len()];
+    let mut vertices = Vec::new();
+    let mut at = Vec::new();
+    for v in 0..w.pos.len() {
+        if w.alive[v] {
+            map[v] = vertices.len();
+            vertices.push(w.pos[v]);
+            at.push(w.at[v]);
+        }
+    }
+    let old_tris = std::mem::take(&mut w.tris);
+    let tris: Vec<[usize; 3]> = old_tris.iter().map(|t| t.map(|v| map[v])).collect();
+    let k = surface.order();
+    let velocity = number_nodes(&tris, vertices.len(), k);
+    let pressure = number_nodes(&tris, vertices.len(), k.saturating_sub(1).max(1));
+    w.tris = old_tris;
+    let points = |num: &crate::mesh::lagrange::Numbering| -> Vec<OldPoint> {
+        num.sources
+            .iter()
+            .enumerate()
+            .map(|(g, &(t, b))| {
+                if g < vertices.len() {
+                    at[g]
+                } else {
+                    w.locate(t, b)
+                }
+            })
+            .collect()
+    };
+    let vpts = points(&velocity);
+    let ppts = points(&pressure);
+    let nodes: Vec<Vec3> = vpts.iter().map(|&p| w.eval_pos(p)).collect();
+    let kb = LagrangeBasis::new(k);
+    let pb = LagrangeBasis::new(k.saturating_sub(1).max(1));
+    let eval_on = |basis: &LagrangeBasis,
+                   num: &crate::mesh::lagrange::Numbering,
+                   p: OldPoint,
+                   f: &dyn Fn(usize) -> f64| {
+        let ev = basis.eval([p.bary[1], p.bary[2]]);
+        num.cell(p.tri)
+            .iter()
+            .enumerate()
+            .map(|(a, &g)| ev.values[a] * f(g))
+            .sum::<f64>()
+    };
+    let vectors = fields
+        .vectors
+        .iter()
+        .map(|f| {
+            if f.is_empty() {
+                return Vec::new();
+            }
+            vpts.iter()
+                .map(|&p| {
+                    std::array::from_fn(|c| eval_on(&kb, &surface.velocity, p, &|g: usize| f[g][c]))
+                })
+                .collect()
+        })
+        .collect();
+    let scalars = fields
+        .scalars
+        .iter()
+        .map(|f| {
+            if f.is_empty() {
+                return Vec::new();
+            }
+            vpts.iter()
+                .map(|&p| eval_on(&kb, &surface.velocity, p, &|g: usize| f[g]))
+                .collect()
+        })
+        .collect();
+    let pressure_fields = fields
+        .pressure
+        .iter()
+        .map(|f| {
+            if f.is_empty() {
+                return Vec::new();
+            }
+            ppts.iter()
+                .map(|&p| eval_on(&pb, &surface.pressure, p, &|g: usize| f[g]))
+                .collect()
+        })
+        .collect();
+    let new = Surface {
+        name: surface.name.clone(),
+        flat: TriMesh {
+            vertices,
+            triangles: tris,
+        },
+        velocity,
+        pressure,
+        nodes,
+        exact: surface.exact,
+    };
+    Some((
+        new,
+        Fields {
+            vectors,
+            scalars,
+            pressure: pressure_fields,
+        },
+        stats,
+    ))
+}
+
+/// Euclidean projection onto the reference triangle ξ₁, ξ₂ ≥ 0, ξ₁ + ξ₂ ≤ 1.
+fn clamp_to_triangle(xi: [f64; 2]) -> [f64; 2] {
+    let [x, y] = xi;
+    if x >= 0.0 && y >= 0.0 && x + y <= 1.0 {
+        return xi;
+    }
+    let seg = |a: [f64; 2], b: [f64; 2]| {
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let s =
+            (((x - a[0]) * d[0] + (y - a[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1])).clamp(0.0, 1.0);
+        [a[0] + s * d[0], a[1] + s * d[1]]
+    };
+    let (o, e1, e2) = ([0.0, 0.0], [1.0, 0.0], [0.0, 1.0]);
+    [seg(o, e1), seg(e1, e2), seg(e2, o)]
+        .into_iter()
+        .min_by(|a, b| {
+            let da = (a[0] - x).powi(2) + (a[1] - y).powi(2);
+            let db = (b[0] - x).powi(2) + (b[1] - y).powi(2);
+            da.total_cmp(&db)
+        })
+        .unwrap_or(xi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::geometry::ReferenceElement;
+
+    fn closed_manifold(s: &Surface) {
+        let mut count: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        for t in &s.flat.triangles {
+            for e in 0..3 {
+                let (a, b) = (t[e], t[(e + 1) % 3]);
+                *count.entry((a, b)).or_default() += 1;
+                assert!(
+                    !s.flat.triangles.iter().any(|u| u == &[t[0], t[0], t[0]]),
+                    "degenerate triangle"
+                );
+            }
+        }
+        // Every directed edge once, and its reverse once: closed and consistently oriented.
+        for (&(a, b), &n) in &count {
+            assert_eq!(n, 1, "edge ({a}, {b}) used {n} times");
+            assert_eq!(count.get(&(b, a)), Some(&1), "edge ({a}, {b}) has no twin");
+        }
+    }
+
+    /// Area and volume with a degree-30 rule, so that the quadrature error of √g (which
+    /// differs between a triangle and its two halves) is below round-off.
+    fn av(s: &Surface) -> (f64, f64) {
+        let re = ReferenceElement::with_quadrature(
+            s.order(),
+            crate::fe::quadrature::QuadratureRule::with_degree(30),
+        );
+        crate::measure::area_volume(s, &re).unwrap()
+    }
+
+    /// Splits keep the curved surface and every P_k field exactly: a field equal to X is
+    /// still X on the new nodes, and area and volume agree to round-off.
+    #[test]
+    fn splits_are_exact() {
+        for k in [2, 3] {
+            let (s, _) = crate::mesh::load::load_surface("perturbed-sphere:1", k).unwrap();
+            let (h, _, _) = s.edge_stats();
+            let p = RemeshParams {
+                l_hi: 0.8 * h,
+                l_lo: 0.0,
+                q_t_max: f64::INFINITY,
+            };
+            let f = Fields {
+                vectors: vec![s.nodes.clone()],
+                scalars: vec![s.nodes.iter().map(|x| x[0] * x[1]).collect()],
+                pressure: vec![],
+            };
+            let (r, g, st) = remesh(&s, &p, &f).expect("long edges split");
+            assert!(
+                st.splits > 0 && st.collapses == 0 && st.flips == 0,
+                "{st:?}"
+            );
+            closed_manifold(&r);
+            assert!(r.n_cells() > s.n_cells());
+            let ((a0, v0), (a1, v1)) = (av(&s), av(&r));
+            assert!((a1 - a0).abs() < 1e-11 * a0, "k = {k}: area {a0} → {a1}");
+            assert!(
+                (v1 - v0).abs() < 1e-11 * v0.abs(),
+                "k = {k}: volume {v0} → {v1}"
+            );
+            for (x, y) in r.nodes.iter().zip(&g.vectors[0]) {
+                assert!(norm(sub(*x, *y)) < 1e-13, "field X ≠ X: {x:?} {y:?}");
+            }
+        }
+    }
+
+    /// Collapses and flips change the surface by O(h^{k+1}) only: area and volume move by far
+    /// less than one element's share, and the mesh stays closed and oriented.
+    #[test]
+    fn collapses_and_flips_keep_a_closed_surface() {
+        let (s, _) = crate::mesh::load::load_surface("perturbed-sphere:2", 2).unwrap();
+        let (h, q_s, _) = s.edge_stats();
+        let p = RemeshParams {
+            l_hi: f64::INFINITY,
+            l_lo: 1.05 * h / q_s,
+            q_t_max: 1.0,
+        };
+        let (r, _, st) = remesh(&s, &p, &Fields::default()).expect("something to do");
+        assert!(st.collapses > 0 && st.flips > 0, "{st:?}");
+        closed_manifold(&r);
+        let ((a0, v0), (a1, v1)) = (av(&s), av(&r));
+        // One element's share of the area is a0 / n; the change is well below that.
+        let share = a0 / s.n_cells() as f64;
+        assert!((a1 - a0).abs() < 0.1 * share, "area {a0} → {a1}");
+        assert!((v1 - v0).abs() < 0.1 * share, "volume {v0} → {v1}");
+    }
+}

@@ -69,15 +69,33 @@ pub fn execute(mut run: Run) -> Result<()> {
         );
     }
     let tty = std::io::stdout().is_terminal();
+    // Adaptive runs do not know their step count: their bar measures t/T in per mille.
+    let adaptive = run.config.adaptive;
+    let position = move |step: usize, t: f64, t_end: f64| {
+        if adaptive {
+            (1000.0 * t / t_end).round() as u64
+        } else {
+            step as u64
+        }
+    };
     let bar = (!quiet && tty).then(|| {
-        let b = indicatif::ProgressBar::new(run.config.steps as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
+        let (len, template) = if adaptive {
+            (
+                1000,
+                "{bar:30} t/T {pos}‰  {msg}  [{elapsed_precise} < {eta_precise}]",
+            )
+        } else {
+            (
+                run.config.steps as u64,
                 "{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}, {per_sec}]",
             )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        };
+        let b = indicatif::ProgressBar::new(len);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(template)
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
-        b.set_position(run.state.step as u64);
+        b.set_position(position(run.state.step, run.state.t, run.config.t_end));
         b
     });
     let mut last_log = std::time::Instant::now();
@@ -87,20 +105,26 @@ pub fn execute(mut run: Run) -> Result<()> {
             return;
         }
         let msg = format!(
-            "t = {}/{}  ΔA = {:.2e}  ΔV = {:.2e}  E = {:.5e}",
+            "t = {}/{}  τ = {:.2e}  ΔA = {:.2e}  ΔV = {:.2e}  E = {:.5e}  q_S = {:.2}",
             num(p.t),
             num(p.t_end),
+            p.tau,
             p.d_area,
             p.d_volume,
-            p.diag.e_total
+            p.diag.e_total,
+            p.diag.q_s
         );
         if let Some(b) = &bar {
-            b.set_position(p.step as u64);
+            b.set_position(position(p.step, p.t, p.t_end));
             b.set_message(msg);
         } else if last_log.elapsed().as_secs_f64() > 5.0 || p.step == p.steps {
             last_log = std::time::Instant::now();
             let rate = p.step as f64 / started.elapsed().as_secs_f64().max(1e-9);
-            println!("  step {}/{}  {msg}  ({rate:.2} steps/s)", p.step, p.steps);
+            if adaptive {
+                println!("  step {}  {msg}  ({rate:.2} steps/s)", p.step);
+            } else {
+                println!("  step {}/{}  {msg}  ({rate:.2} steps/s)", p.step, p.steps);
+            }
         }
     };
     let s = run.execute(&mut report)?;

@@ -773,6 +773,26 @@ mod tests {
         }
     }
 
+    /// A checkpoint of a remeshed run stores its triangles and nodes; rebuilding the surface
+    /// from them numbers the P_k and P_{k−1} nodes as the remesher did, so the stored state
+    /// fits (resume of a remeshed run).
+    #[test]
+    fn a_remeshed_surface_is_rebuilt_from_its_triangles() {
+        let (s, _) = crate::mesh::load::load_surface("perturbed-sphere:1", 3).unwrap();
+        let (h, q_s, _) = s.edge_stats();
+        let p = RemeshParams {
+            l_hi: 0.8 * h,
+            l_lo: 1.05 * h / q_s,
+            q_t_max: 1.5,
+        };
+        let (r, _, _) = remesh(&s, &p, &Fields::default()).unwrap();
+        let back = s.with_triangles(r.flat.triangles.clone(), &r.nodes);
+        assert_eq!(back.velocity.cells, r.velocity.cells);
+        assert_eq!(back.pressure.cells, r.pressure.cells);
+        assert_eq!(back.velocity.n_nodes, r.nodes.len());
+        assert_eq!(back.flat.vertices, r.flat.vertices);
+    }
+
     /// Collapses and flips change the surface by O(h^{k+1}) only: area and volume move by far
     /// less than one element's share, and the mesh stays closed and oriented.
     #[test]

@@ -56,6 +56,8 @@ pub struct Checkpoint {
     pub remesh: Option<crate::mesh::remesh::RemeshParams>,
     /// The triangulation of a remeshing run (it is not the mesh file's any more).
     pub triangles: Option<Vec<[usize; 3]>>,
+    /// The drift correction's (area, volume) targets.
+    pub targets: Option<(f64, f64)>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -82,6 +84,8 @@ struct Header {
     remesh: Option<crate::mesh::remesh::RemeshParams>,
     #[serde(default)]
     triangles: Option<Vec<[usize; 3]>>,
+    #[serde(default)]
+    targets: Option<(f64, f64)>,
 }
 
 /// Writes a checkpoint atomically.
@@ -102,6 +106,7 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         n_u_prev: ck.state.u_prev.len(),
         remesh: ck.remesh,
         triangles: ck.triangles.clone(),
+        targets: ck.targets,
     };
     let json = serde_json::to_vec(&header).map_err(|e| CheckpointError::Invalid {
         path: path.display().to_string(),
@@ -211,5 +216,6 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         control: h.control,
         remesh: h.remesh,
         triangles: h.triangles,
+        targets: h.targets,
     })
 }

@@ -313,7 +313,13 @@ pub struct RunConfig {
     pub precision: PrecisionChoice,
 }
 
-/// D of the rate form that adaptive runs use unless `--mesh-diffusivity` is given.
+/// D of the rate form that adaptive runs use unless `--mesh-diffusivity` is given. Where
+/// D τ ≳ h² the implicit tangential relaxation saturates, the mesh velocity Y/τ grows like
+/// 1/τ as with (K), and a change of τ kicks E_total (measured on the perturbed sphere at
+/// tol 1e−2: D = 10, 650 steps with 310 rejections; D = 1, 94 steps with 33); where
+/// D ≪ h²/(time scale of the flow) the mesh lags the flow (measured on the bunny's burst:
+/// with D = 1 a retry after the sixth step raised E_total by 23 % at any τ, and the run
+/// stopped; with D = 10 it runs). 10 is the safe side of the two.
 pub const ADAPTIVE_MESH_DIFFUSIVITY: f64 = 10.0;
 
 fn default_tol() -> f64 {

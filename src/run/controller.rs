@@ -64,6 +64,13 @@ pub struct ControllerState {
     /// |ΔE_total|/E_total of the last accepted step (the energy bound's lag term).
     #[serde(default)]
     pub de_prev: f64,
+    /// The relative E_total growth of the last attempt rejected by the energy law since the
+    /// last accepted step, and its τ (0: none).
+    #[serde(default)]
+    pub trip_growth: f64,
+    /// See `trip_growth`.
+    #[serde(default)]
+    pub trip_tau: f64,
 }
 
 /// What to do after an attempted step.

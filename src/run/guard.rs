@@ -131,10 +131,27 @@ impl Run {
             },
         );
         let est_seconds = t.elapsed().as_secs_f64();
-        let bound = self.energy_bound(&est, before);
+        let mut bound = self.energy_bound(&est, before);
         let prev = self.extrema.last_e_total;
         let growth = (d.e_total - prev) / prev.abs().max(f64::MIN_POSITIVE);
+        // A retry after an energy-law rejection: the part of the growth that does not vanish
+        // as τ → 0, extrapolated linearly from the two attempts, is the semi-implicit lag
+        // (see `energy_bound`), not a time error; the bound takes it in, beyond the cap
+        // too (measured: after the first step of bunny:1500's burst the lag is 11 % of
+        // E_total at any τ, and with the cap the run stopped at τ_min). A growth in time
+        // vanishes with τ and is still caught.
+        let (g1, t1, tau) = (
+            self.control.trip_growth,
+            self.control.trip_tau,
+            self.stepper.params.tau,
+        );
+        if t1 > tau && growth.is_finite() {
+            let lag = ((growth * t1 - g1 * tau) / (t1 - tau)).max(0.0);
+            bound = bound.max(lag);
+        }
         if d.e_total.is_nan() || growth > bound + ENERGY_ROUND_OFF {
+            self.control.trip_growth = growth;
+            self.control.trip_tau = tau;
             return Err(Trip {
                 why: format!(
                     "E_total grew from {prev:e} to {:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}",

@@ -45,6 +45,8 @@ pub struct Progress<'a> {
     pub d_area: f64,
     /// ΔV.
     pub d_volume: f64,
+    /// τ of the step.
+    pub tau: f64,
 }
 
 /// What the remeshing after a step did: its operations and its relative jumps of area,
@@ -271,7 +273,11 @@ impl Run {
         let re_el = ReferenceElement::new(config.order);
         let (mut stepper, backend, notices) = machinery(&config, &surface, params)?;
         stepper.params.tau = ck.tau;
-        stepper.targets = targets(&config, &ck.diag0);
+        stepper.targets = match ck.targets {
+            Some((area, volume)) => Some(crate::scheme::step::InvariantTargets { area, volume })
+                .filter(|_| config.hold_invariants),
+            None => targets(&config, &ck.diag0),
+        };
         let diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
             .map_err(StepError::from)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -367,6 +373,7 @@ impl Run {
                 tau: self.stepper.params.tau,
                 control: self.control,
                 remesh: self.remesh,
+                targets: self.stepper.targets.map(|t| (t.area, t.volume)),
                 triangles: self.remesh.map(|_| self.surface.flat.triangles.clone()),
             },
         )?;
@@ -416,7 +423,6 @@ impl Run {
         let (mut stepper, _backend, _notices) =
             machinery(&self.config, &self.surface, self.config.step_params())?;
         stepper.params.tau = tau;
-        stepper.targets = targets(&self.config, &self.diag0);
         self.stepper = stepper;
         self.diag = diagnostics(
             &self.surface,
@@ -435,6 +441,9 @@ impl Run {
                 rel(self.diag.e_total, before.e_total),
             ],
         };
+        // The drift correction keeps its targets |S⁰|, |Ω⁰|, and the jump is steered back
+        // over the next steps (at the rate jump/max(τ, τ_{n−1})).
+        self.stepper.targets = targets(&self.config, &self.diag0);
         let e = &mut self.extrema;
         e.remesh_events += 1;
         e.remesh_splits += stats.splits;
@@ -595,6 +604,8 @@ impl Run {
             match (verdict, decision) {
                 (Ok((r, checked)), Ok(controller::Decision::Accept { next_tau })) => {
                     self.control.tau_next = next_tau;
+                    self.control.trip_growth = 0.0;
+                    self.control.trip_tau = 0.0;
                     self.control.eps_prev = checked.est.energy();
                     // E_H and E_kin each carry the lag (H and the projection of u), and
                     // their changes can cancel in E_total: the sum of both.
@@ -623,6 +634,7 @@ impl Run {
                         diag: &d,
                         d_area: ((d.area - self.diag0.area) / self.diag0.area).abs(),
                         d_volume: ((d.volume - self.diag0.volume) / self.diag0.volume).abs(),
+                        tau,
                     });
                     self.extrema.seconds.other += t_other.elapsed().as_secs_f64();
                 }

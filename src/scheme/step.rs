@@ -122,8 +122,8 @@ fn scatter_all(
 }
 
 /// The initial area and volume that a step with drift correction steers back to
-/// (method §10): (D) becomes (div_P u, q) = g (1, q) with g = (|S⁰| − |S^n|)/(τ |S^n|), and
-/// λ makes ∫ u·ν = (|Ω⁰| − |Ω^n|)/τ instead of 0. Both right-hand sides vanish on the exact
+/// (method §10): (D) becomes (div_P u, q) = g (1, q) with g = (|S⁰| − |S^n|)/(τ_c |S^n|), and
+/// λ makes ∫ u·ν = (|Ω⁰| − |Ω^n|)/τ_c instead of 0, τ_c = max(τ, τ_{n−1}). Both right-hand sides vanish on the exact
 /// flow (it keeps both), so the scheme stays consistent; the O(τ²) drift of a step is
 /// removed by the next instead of accumulating.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -307,12 +307,17 @@ impl Stepper {
         if let Some(tg) = self.targets {
             let (area, volume) = crate::measure::area_volume(surface, &self.re)
                 .ok_or(DegenerateElement { element: 0 })?;
-            let g = (tg.area - area) / (self.params.tau * area);
+            // Spread over max(τ, τ_{n−1}): the deficit is the last step's drift, and a retry
+            // with a much smaller τ must not ask for deficit/τ (measured: with 1/τ, a rejected
+            // step of the perturbed sphere at tol 1e−2 retried down to τ = 5e−10 and E_total
+            // went to 1e12).
+            let t_c = self.params.tau.max(state.prev_tau);
+            let g = (tg.area - area) / (t_c * area);
             let nv = surface.velocity.n_nodes;
             for (j, w) in pressure_integrals(surface, &self.re)?.iter().enumerate() {
                 self.rhs[FIELDS * nv + j] += g * w;
             }
-            volume_rate = (tg.volume - volume) / self.params.tau;
+            volume_rate = (tg.volume - volume) / t_c;
         }
         let t1 = Instant::now();
         // With reuse on, this keeps the last LU unless a refactorization is due.

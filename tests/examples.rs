@@ -51,3 +51,9 @@ fn bunny_example_parses_and_runs_coarse() {
         &["--mesh", "bunny:500", "--order", "2", "--t-end", "1e-5"],
     );
 }
+
+/// The adaptive config at the paper's mesh and k = 3, for a few steps.
+#[test]
+fn perturbed_sphere_adaptive_example_runs() {
+    run_config("perturbed-sphere-adaptive.toml", &["--t-end", "0.02"]);
+}

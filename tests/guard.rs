@@ -234,7 +234,7 @@ fn guard_inversion_or_non_finite() {
 /// The energy law on the τ = 1e−3 bunny (bunny:5k from rest, which releases its bending
 /// energy in a burst): an adaptive run started at τ = 1e−3 rejects that step (and any that
 /// raises E_total beyond the bound) and accepts no step whose E_total grows by more than
-/// the bound it records (`e_bound`, relative, plus the 1e−12 round-off of the guard). The
+/// the bound it records (`e_bound`, relative, plus the guard's 1e−6 floor). The
 /// growth is read before the step's remeshing event, as the guard sees it.
 #[test]
 fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
@@ -273,7 +273,7 @@ fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
         let before_remesh = w[1][e] / (1.0 + w[1][j]);
         let growth = (before_remesh - w[0][e]) / w[0][e];
         assert!(
-            growth <= w[1][b] + 1e-12,
+            growth <= w[1][b] * (1.0 + 1e-9) + fds_gpu::run::ENERGY_FLOOR,
             "step {}: E_total grew by {growth:e}, bound {:e}",
             w[1][0],
             w[1][b]

@@ -14,6 +14,7 @@ mod summary;
 use backend::choose_backend;
 pub use backend::solver_config;
 pub use error::RunError;
+pub use guard::ENERGY_ROUND_OFF as ENERGY_FLOOR;
 pub use summary::{Extrema, Seconds, Summary};
 
 use crate::fe::geometry::{norm, ReferenceElement, Vec3};

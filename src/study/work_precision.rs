@@ -2,7 +2,7 @@
 //! controller, each run measured at T against one fine fixed-τ reference
 //! (`work_precision.csv`, `work_precision.png`).
 
-use super::{finished_run, run_state};
+use super::{finished_run, run_state, run_with_state};
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{RunError, RunOptions};
 use std::path::Path;
@@ -60,8 +60,9 @@ pub const WORK_PRECISION_HEADER: &str =
 
 /// Runs the reference, the fixed ladder and the adaptive ladder of `study` in `out`
 /// (subdirectories `reference`, `fixed{i}`, `adaptive{i}`), and writes
-/// `work_precision.csv` (the reference's own row first, errors 0) and `work_precision.png`
-/// (relative E_H(T) error and surface distance against wall seconds, one line per method).
+/// `work_precision.csv` (the reference's own row first, errors 0; a ladder run the guard
+/// stopped is named in a `#` line instead of a row) and `work_precision.png` (relative
+/// E_H(T) error and surface distance against wall seconds, one line per method).
 pub fn work_precision(
     study: &WorkPrecision,
     out: &Path,
@@ -127,15 +128,45 @@ pub fn work_precision(
         }
     };
     let mut rows = vec![row("reference", rs.tau, &rs, &reference.surface)];
+    // A ladder run that does not reach T (the guard stopped it) is a result too: it is
+    // named in a comment line of the CSV, and the ladder goes on.
+    let mut failed = Vec::new();
+    let mut ladder = |method: &'static str, name: String, param: f64, o: RunOptions| {
+        let dir = out.join(&name);
+        let done = match study
+            .reuse
+            .then(|| finished_run(&dir, &o, interrupt.clone()))
+        {
+            Some(Ok(Some(done))) => done,
+            Some(Err(e)) => return Err(e),
+            _ => run_with_state(&dir, o, interrupt.clone())?,
+        };
+        let (s, r) = done;
+        if s.status == "completed" {
+            rows.push(row(method, param, &s, &r.surface));
+        } else {
+            failed.push(format!("{method} {param:e} ({name}): {}", s.status));
+        }
+        Ok(())
+    };
     for (i, &tau) in study.taus.iter().enumerate() {
-        let (s, r) = run(format!("fixed{i}"), opts(Some(tau), None))?;
-        rows.push(row("fixed", s.tau, &s, &r.surface));
+        let steps = (t_end / tau).round().max(1.0);
+        ladder(
+            "fixed",
+            format!("fixed{i}"),
+            t_end / steps,
+            opts(Some(tau), None),
+        )?;
     }
     for (i, &tol) in study.tols.iter().enumerate() {
-        let (s, r) = run(format!("adaptive{i}"), opts(None, Some(tol)))?;
-        rows.push(row("adaptive", tol, &s, &r.surface));
+        ladder(
+            "adaptive",
+            format!("adaptive{i}"),
+            tol,
+            opts(None, Some(tol)),
+        )?;
     }
-    write_work_precision(out, study, &rows)?;
+    write_work_precision(out, study, &rows, &failed)?;
     Ok(rows)
 }
 
@@ -143,6 +174,7 @@ fn write_work_precision(
     out: &Path,
     study: &WorkPrecision,
     rows: &[WorkRow],
+    failed: &[String],
 ) -> Result<(), RunError> {
     let mut text = format!(
         "# {} mesh {} T = {}; reference: fixed tau = {}; errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
@@ -151,6 +183,9 @@ fn write_work_precision(
         study.t_end,
         study.reference_tau
     );
+    for f in failed {
+        text.insert_str(0, &format!("# did not reach T: {}\n", f.replace('\n', " ")));
+    }
     for r in rows {
         text.push_str(&format!(
             "{},{:e},{},{},{:.3},{:e},{:e},{:e},{:e}\n",

@@ -25,6 +25,30 @@ fn strip_timing(csv: &Csv) -> Vec<Vec<String>> {
         .collect()
 }
 
+/// Waits (at most 2 minutes, polling every `poll_ms`) until `csv` has more than `lines`
+/// lines, then sends SIGTERM to `child` and returns its exit status.
+fn sigterm_after_rows(
+    child: &mut std::process::Child,
+    csv: &std::path::Path,
+    lines: usize,
+    poll_ms: u64,
+) -> std::process::ExitStatus {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs() < 120 {
+        if std::fs::read_to_string(csv)
+            .map(|t| t.lines().count() > lines)
+            .unwrap_or(false)
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(poll_ms));
+    }
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    child.wait().unwrap()
+}
+
 #[test]
 fn resume_is_bit_identical() {
     let tmp = tempfile::tempdir().unwrap();
@@ -153,20 +177,7 @@ fn sigterm_checkpoints_and_says_interrupted() {
         .spawn()
         .unwrap();
     let csv = dir.join("diagnostics.csv");
-    let t0 = std::time::Instant::now();
-    while t0.elapsed().as_secs() < 120 {
-        if std::fs::read_to_string(&csv)
-            .map(|t| t.lines().count() > 3)
-            .unwrap_or(false)
-        {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let _ = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status();
-    let st = child.wait().unwrap();
+    let st = sigterm_after_rows(&mut child, &csv, 3, 20);
     assert_eq!(st.code(), Some(130));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -209,20 +220,7 @@ fn adaptive_resume_is_bit_identical() {
     let rows_a = Csv::read(&a.join("diagnostics.csv")).rows.len();
     let mut child = bin().args(common).arg("--out").arg(&b).spawn().unwrap();
     let csv = b.join("diagnostics.csv");
-    let t0 = std::time::Instant::now();
-    while t0.elapsed().as_secs() < 120 {
-        if std::fs::read_to_string(&csv)
-            .map(|t| t.lines().count() > rows_a / 3)
-            .unwrap_or(false)
-        {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    let _ = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status();
-    let st = child.wait().unwrap();
+    let st = sigterm_after_rows(&mut child, &csv, rows_a / 3, 5);
     assert_eq!(
         st.code(),
         Some(130),

@@ -112,39 +112,52 @@ impl<'a> SurfaceDistance<'a> {
             .fold(d, f64::min)
     }
 
-    /// Distance from `p` to one curved triangle: projected Gauss–Newton on
-    /// min_ξ |X(ξ) − p|² over the reference triangle, started at its centroid.
+    /// Distance from `p` to one curved triangle.
     fn triangle_distance(&self, nodes: &[Vec3], p: Vec3) -> f64 {
-        let mut xi = [1.0 / 3.0, 1.0 / 3.0];
-        let mut best = f64::INFINITY;
-        for _ in 0..30 {
-            let ev = self.basis.eval(xi);
-            let (mut x, mut a1, mut a2) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-            for (a, n) in nodes.iter().enumerate() {
-                for c in 0..3 {
-                    x[c] += ev.values[a] * n[c];
-                    a1[c] += ev.grads[a][0] * n[c];
-                    a2[c] += ev.grads[a][1] * n[c];
-                }
-            }
-            let r = [x[0] - p[0], x[1] - p[1], x[2] - p[2]];
-            best = best.min(dot(r, r).sqrt());
-            let (g11, g12, g22) = (dot(a1, a1), dot(a1, a2), dot(a2, a2));
-            let det = g11 * g22 - g12 * g12;
-            if det <= 0.0 {
-                break;
-            }
-            let (b1, b2) = (-dot(a1, r), -dot(a2, r));
-            let step = [(g22 * b1 - g12 * b2) / det, (g11 * b2 - g12 * b1) / det];
-            let next = clamp_to_triangle([xi[0] + step[0], xi[1] + step[1]]);
-            let moved = (next[0] - xi[0]).abs() + (next[1] - xi[1]).abs();
-            xi = next;
-            if moved < 1e-15 {
-                break;
+        closest_on_curved_triangle(&self.basis, nodes, p).0
+    }
+}
+
+/// The closest point to `p` on one curved triangle X(ξ) = Σ_a φ_a(ξ) x_a (`nodes` in the
+/// basis' order): projected Gauss–Newton on min_ξ |X(ξ) − p|² over the reference triangle,
+/// started at its centroid. Returns the distance and the ξ where it was reached.
+pub(crate) fn closest_on_curved_triangle(
+    basis: &LagrangeBasis,
+    nodes: &[Vec3],
+    p: Vec3,
+) -> (f64, [f64; 2]) {
+    let mut xi = [1.0 / 3.0, 1.0 / 3.0];
+    let mut best = (f64::INFINITY, xi);
+    for _ in 0..30 {
+        let ev = basis.eval(xi);
+        let (mut x, mut a1, mut a2) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        for (a, n) in nodes.iter().enumerate() {
+            for c in 0..3 {
+                x[c] += ev.values[a] * n[c];
+                a1[c] += ev.grads[a][0] * n[c];
+                a2[c] += ev.grads[a][1] * n[c];
             }
         }
-        best
+        let r = [x[0] - p[0], x[1] - p[1], x[2] - p[2]];
+        let d = dot(r, r).sqrt();
+        if d < best.0 {
+            best = (d, xi);
+        }
+        let (g11, g12, g22) = (dot(a1, a1), dot(a1, a2), dot(a2, a2));
+        let det = g11 * g22 - g12 * g12;
+        if det <= 0.0 {
+            break;
+        }
+        let (b1, b2) = (-dot(a1, r), -dot(a2, r));
+        let step = [(g22 * b1 - g12 * b2) / det, (g11 * b2 - g12 * b1) / det];
+        let next = clamp_to_triangle([xi[0] + step[0], xi[1] + step[1]]);
+        let moved = (next[0] - xi[0]).abs() + (next[1] - xi[1]).abs();
+        xi = next;
+        if moved < 1e-15 {
+            break;
+        }
     }
+    best
 }
 
 /// Euclidean projection onto the reference triangle ξ₁, ξ₂ ≥ 0, ξ₁ + ξ₂ ≤ 1.

@@ -30,6 +30,7 @@
 
 use crate::fe::basis::LagrangeBasis;
 use crate::fe::geometry::{cross, dot, norm, Vec3};
+use crate::mesh::distance::closest_on_curved_triangle;
 use crate::mesh::lagrange::number_nodes;
 use crate::mesh::{Surface, TriMesh};
 use std::collections::{BTreeMap, BTreeSet};
@@ -156,44 +157,18 @@ impl<'a> Work<'a> {
                 bary: [1.0 / 3.0; 3],
             },
         );
+        let mut nodes = Vec::new();
         for &t in cands {
-            let cell = self.old.velocity.cell(t);
-            let mut xi = [1.0 / 3.0, 1.0 / 3.0];
-            for _ in 0..30 {
-                let ev = self.basis.eval(xi);
-                let (mut x, mut a1, mut a2) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-                for (a, &g) in cell.iter().enumerate() {
-                    let n = self.old.nodes[g];
-                    for c in 0..3 {
-                        x[c] += ev.values[a] * n[c];
-                        a1[c] += ev.grads[a][0] * n[c];
-                        a2[c] += ev.grads[a][1] * n[c];
-                    }
-                }
-                let r = sub(x, p);
-                let d = norm(r);
-                if d < best.0 {
-                    best = (
-                        d,
-                        OldPoint {
-                            tri: t,
-                            bary: [1.0 - xi[0] - xi[1], xi[0], xi[1]],
-                        },
-                    );
-                }
-                let (g11, g12, g22) = (dot(a1, a1), dot(a1, a2), dot(a2, a2));
-                let det = g11 * g22 - g12 * g12;
-                if det <= 0.0 {
-                    break;
-                }
-                let (b1, b2) = (-dot(a1, r), -dot(a2, r));
-                let step = [(g22 * b1 - g12 * b2) / det, (g11 * b2 - g12 * b1) / det];
-                let next = clamp_to_triangle([xi[0] + step[0], xi[1] + step[1]]);
-                let moved = (next[0] - xi[0]).abs() + (next[1] - xi[1]).abs();
-                xi = next;
-                if moved < 1e-15 {
-                    break;
-                }
+            self.old.cell_nodes(t, &mut nodes);
+            let (d, xi) = closest_on_curved_triangle(&self.basis, &nodes, p);
+            if d < best.0 {
+                best = (
+                    d,
+                    OldPoint {
+                        tri: t,
+                        bary: [1.0 - xi[0] - xi[1], xi[0], xi[1]],
+                    },
+                );
             }
         }
         best.1
@@ -678,29 +653,6 @@ pub fn remesh(
         },
         stats,
     ))
-}
-
-/// Euclidean projection onto the reference triangle ξ₁, ξ₂ ≥ 0, ξ₁ + ξ₂ ≤ 1.
-fn clamp_to_triangle(xi: [f64; 2]) -> [f64; 2] {
-    let [x, y] = xi;
-    if x >= 0.0 && y >= 0.0 && x + y <= 1.0 {
-        return xi;
-    }
-    let seg = |a: [f64; 2], b: [f64; 2]| {
-        let d = [b[0] - a[0], b[1] - a[1]];
-        let s =
-            (((x - a[0]) * d[0] + (y - a[1]) * d[1]) / (d[0] * d[0] + d[1] * d[1])).clamp(0.0, 1.0);
-        [a[0] + s * d[0], a[1] + s * d[1]]
-    };
-    let (o, e1, e2) = ([0.0, 0.0], [1.0, 0.0], [0.0, 1.0]);
-    [seg(o, e1), seg(e1, e2), seg(e2, o)]
-        .into_iter()
-        .min_by(|a, b| {
-            let da = (a[0] - x).powi(2) + (a[1] - y).powi(2);
-            let db = (b[0] - x).powi(2) + (b[1] - y).powi(2);
-            da.total_cmp(&db)
-        })
-        .unwrap_or(xi)
 }
 
 #[cfg(test)]

@@ -400,24 +400,20 @@ impl Run {
             pressure: vec![std::mem::take(&mut self.state.p)],
         };
         let done = crate::mesh::remesh::remesh(&self.surface, &params, &fields);
-        let Some((surface, moved, stats)) = done else {
-            // Nothing to do: the fields go back untouched.
-            let mut f = fields;
-            self.state.p = f.pressure.pop().unwrap_or_default();
-            self.state.h = f.scalars.pop().unwrap_or_default();
-            self.nodes0 = f.vectors.pop().unwrap_or_default();
-            self.state.u_prev = f.vectors.pop().unwrap_or_default();
-            self.state.y = f.vectors.pop().unwrap_or_default();
-            self.state.u = f.vectors.pop().unwrap_or_default();
-            return Ok(RemeshEvent::default());
+        // The fields go back: carried over to the new surface, or untouched.
+        let (new_surface, mut f) = match done {
+            Some((surface, moved, stats)) => (Some((surface, stats)), moved),
+            None => (None, fields),
         };
-        let mut f = moved;
         self.state.p = f.pressure.pop().unwrap_or_default();
         self.state.h = f.scalars.pop().unwrap_or_default();
         self.nodes0 = f.vectors.pop().unwrap_or_default();
         self.state.u_prev = f.vectors.pop().unwrap_or_default();
         self.state.y = f.vectors.pop().unwrap_or_default();
         self.state.u = f.vectors.pop().unwrap_or_default();
+        let Some((surface, stats)) = new_surface else {
+            return Ok(RemeshEvent::default());
+        };
         self.surface = surface;
         let before = self.diag;
         let tau = self.stepper.params.tau;

@@ -291,3 +291,65 @@ fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
         rows[rows.len() - 1][e]
     );
 }
+
+/// `--energy-law surface` (method §10): E_total with E_H of the surface's own curvature.
+/// Every row carries that E_H (finite), and no accepted step raises that E_total by more
+/// than the bound it records (ε alone, plus the 1e−6 floor), read before the step's
+/// remeshing event.
+#[test]
+fn the_surface_energy_law_holds_its_bound() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("ps");
+    let (code, s) = run(
+        &dir,
+        &[
+            "--scenario",
+            "perturbed-sphere",
+            "--mesh",
+            "perturbed-sphere:1",
+            "--adaptive",
+            "--energy-law",
+            "surface",
+            "--t-end",
+            "0.2",
+            "--no-vtu",
+        ],
+    );
+    assert_eq!(code, Some(0), "{}", s["status"]);
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (e, eh, ehs, b, j) = (
+        col("e_total"),
+        col("e_helfrich"),
+        col("e_helfrich_surface"),
+        col("e_bound"),
+        col("remesh_d_energy"),
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert!(rows.len() > 3);
+    let law: Vec<f64> = rows
+        .iter()
+        .map(|r| {
+            assert!(r[ehs].is_finite(), "step {}: no e_helfrich_surface", r[0]);
+            r[e] - r[eh] + r[ehs]
+        })
+        .collect();
+    for i in 1..rows.len() {
+        let before_remesh = law[i] / (1.0 + rows[i][j]);
+        let growth = (before_remesh - law[i - 1]) / law[i - 1];
+        assert!(
+            growth <= rows[i][b] * (1.0 + 1e-9) + fds_gpu::run::ENERGY_FLOOR,
+            "step {}: the surface's E_total grew by {growth:e}, bound {:e}",
+            rows[i][0],
+            rows[i][b]
+        );
+    }
+}

@@ -49,14 +49,20 @@ pub struct RemeshParams {
 
 impl RemeshParams {
     /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_lo = min h_T / 2, so the
-    /// remeshed surface keeps q_S ≤ 3 q_S(0); q_T above max(2 q_T,max(0), 3) calls a flip.
+    /// remeshed surface keeps q_S ≤ 3 q_S(0). No flips (q_t_max = ∞): a flip re-covers a
+    /// curved region by projection, and the discrete curvature of the new triangles jumps
+    /// (bunny:5k, 7 flips at t = 0.026: E_H of the surface +13 %); the flow answers with a
+    /// local velocity that a smaller τ makes larger, and every adaptive bunny run with flips
+    /// (any or only nearly flat pairs) blew up at τ → 0 by t = 0.044, the run without them
+    /// reached t = 0.053 (measured, docs/results/adaptive.md). Flips stay available with a
+    /// finite q_t_max.
     pub fn from_initial(surface: &Surface) -> Self {
-        let (h_max, q_s, q_t) = surface.edge_stats();
+        let (h_max, q_s, _) = surface.edge_stats();
         let h_min = h_max / q_s;
         Self {
             l_hi: 1.5 * h_max,
             l_lo: 0.5 * h_min,
-            q_t_max: (2.0 * q_t).max(3.0),
+            q_t_max: f64::INFINITY,
         }
     }
 }
@@ -315,20 +321,31 @@ impl<'a> Work<'a> {
 
     fn collapse_pass(&mut self, l_lo: f64, l_hi: f64) -> usize {
         // The edges of every triangle whose h_T (longest edge) fell below l_lo, shortest
-        // first (q_S is a ratio of h_T, so that is what must stay above l_lo); when one
-        // cannot be collapsed (link condition, fold-over, a new edge above l_hi) the next of
-        // the same triangle is tried.
+        // first (q_S is a ratio of h_T, so that is what must stay above l_lo), and every edge
+        // of a vertex of valence 3 (a vertex with three triangles is a pyramid tip: on the
+        // bunny the flow sharpened one into a spike, H = 52, |u| = 70, and τ fell to 1e−7;
+        // measured). When one cannot be collapsed (link condition, valence, fold-over, a new
+        // edge above l_hi) the next is tried.
+        let vt0 = self.vertex_tris();
+        let tip = |v: usize| vt0[v].len() == 3;
         let mut edges: Vec<(usize, usize)> = self
             .tris
             .iter()
-            .filter(|t| (0..3).all(|e| self.edge_len(t[e], t[(e + 1) % 3]) < l_lo))
-            .flat_map(|t| (0..3).map(|e| (t[e].min(t[(e + 1) % 3]), t[e].max(t[(e + 1) % 3]))))
+            .flat_map(|t| {
+                let small = (0..3).all(|e| self.edge_len(t[e], t[(e + 1) % 3]) < l_lo);
+                (0..3)
+                    .map(move |e| (t[e].min(t[(e + 1) % 3]), t[e].max(t[(e + 1) % 3])))
+                    .filter(move |&(a, b)| small || tip(a) || tip(b))
+            })
             .collect::<BTreeSet<_>>()
             .into_iter()
             .collect();
+        // Tip edges first, then shortest first.
         edges.sort_by(|x, y| {
-            self.edge_len(x.0, x.1)
-                .total_cmp(&self.edge_len(y.0, y.1))
+            let tx = !(tip(x.0) || tip(x.1));
+            let ty = !(tip(y.0) || tip(y.1));
+            tx.cmp(&ty)
+                .then(self.edge_len(x.0, x.1).total_cmp(&self.edge_len(y.0, y.1)))
                 .then(x.cmp(y))
         });
         let mut touched = vec![false; self.tris.len()];
@@ -365,40 +382,63 @@ impl<'a> Work<'a> {
             };
             let (na, nb) = (nbrs(a), nbrs(b));
             let common: Vec<usize> = na.intersection(&nb).copied().collect();
-            if common.len() != 2 || na.len() < 4 || nb.len() < 4 {
+            if common.len() != 2 {
+                continue;
+            }
+            // Valences after the collapse: the merged vertex has |na| + |nb| − 4
+            // neighbours, each opposite vertex one fewer. None may fall below 3, and only
+            // the removal of a tip may leave a 3 (the next pass removes it).
+            let removing_tip = na.len() == 3 || nb.len() == 3;
+            let min_val = if removing_tip { 3 } else { 4 };
+            let val = |v: usize| vt[v].iter().filter(|&&t| !dead_tri[t]).count();
+            if na.len() + nb.len() < 4 + min_val || common.iter().any(|&c| val(c) < min_val + 1) {
                 continue;
             }
             let Some((ia, ib, _)) = self.local(shared[0], a, b) else {
                 continue;
             };
+            // Where the merged vertex goes: the curved edge's midpoint, else either end
+            // (a tip goes to its neighbour's place, so the tip itself disappears).
             let mut bm = [0.0; 3];
             bm[ia] = 0.5;
             bm[ib] = 0.5;
-            let at = self.locate(shared[0], bm);
-            let new_pos = self.eval_pos(at);
+            let places: Vec<OldPoint> = if nb.len() == 3 {
+                vec![self.at[a]]
+            } else if na.len() == 3 {
+                vec![self.at[b]]
+            } else {
+                vec![self.locate(shared[0], bm), self.at[a], self.at[b]]
+            };
             // The triangles that stay, with b renamed a, must keep their orientation and
             // their edges short enough.
             let old_pos = self.pos[a];
-            self.pos[a] = new_pos;
-            let mut ok = true;
-            for &t in ring.iter().filter(|t| !shared.contains(t)) {
-                let before = {
-                    let v = self.tris[t];
-                    let p = |w: usize| if w == a { old_pos } else { self.pos[w] };
-                    cross(sub(p(v[1]), p(v[0])), sub(p(v[2]), p(v[0])))
-                };
-                let v = self.tris[t].map(|w| if w == b { a } else { w });
-                let after = self.normal(v);
-                let long = (0..3).any(|e| self.edge_len(v[e], v[(e + 1) % 3]) > l_hi);
-                if dot(before, after) <= 0.25 * norm(before) * norm(after) || long {
-                    ok = false;
+            let mut chosen = None;
+            for at in places {
+                self.pos[a] = self.eval_pos(at);
+                let mut ok = true;
+                for &t in ring.iter().filter(|t| !shared.contains(t)) {
+                    let before = {
+                        let v = self.tris[t];
+                        let p = |w: usize| if w == a { old_pos } else { self.pos[w] };
+                        cross(sub(p(v[1]), p(v[0])), sub(p(v[2]), p(v[0])))
+                    };
+                    let v = self.tris[t].map(|w| if w == b { a } else { w });
+                    let after = self.normal(v);
+                    let long = (0..3).any(|e| self.edge_len(v[e], v[(e + 1) % 3]) > l_hi);
+                    if dot(before, after) <= 0.25 * norm(before) * norm(after) || long {
+                        ok = false;
+                        break;
+                    }
+                }
+                if ok {
+                    chosen = Some(at);
                     break;
                 }
             }
-            if !ok {
+            let Some(at) = chosen else {
                 self.pos[a] = old_pos;
                 continue;
-            }
+            };
             self.at[a] = at;
             let olds: Vec<usize> = ring
                 .iter()
@@ -441,6 +481,7 @@ impl<'a> Work<'a> {
         let existing: BTreeSet<(usize, usize)> = edges.iter().map(|(e, _)| *e).collect();
         let mut added: BTreeSet<(usize, usize)> = BTreeSet::new();
         let mut touched = vec![false; self.tris.len()];
+        let mut valence: Vec<usize> = self.vertex_tris().iter().map(Vec::len).collect();
         let mut count = 0;
         for ((a, b), ts) in edges {
             let (t1, t2) = (ts[0], ts[1]);
@@ -460,7 +501,15 @@ impl<'a> Work<'a> {
             let (v1, v2) = (self.tris[t1], self.tris[t2]);
             let (p, q, c, d) = (v1[i1], v1[j1], v1[k1], v2[k2]);
             let key = (c.min(d), c.max(d));
-            if c == d || existing.contains(&key) || added.contains(&key) {
+            // A flip takes one neighbour from p and q: neither may be left with three (a
+            // pyramid tip, which the flow sharpens into a spike; the remeshing that flipped
+            // freely made 3 such vertices on the bunny by t = 0.036, none were there at t = 0).
+            if c == d
+                || existing.contains(&key)
+                || added.contains(&key)
+                || valence[p] < 5
+                || valence[q] < 5
+            {
                 continue;
             }
             // t1 = (p, q, c) and t2 = (q, p, d), counter-clockwise; the flipped pair
@@ -470,7 +519,7 @@ impl<'a> Work<'a> {
             let q_new = self.q_t(n1).max(self.q_t(n2));
             let (o1, o2) = (self.normal(v1), self.normal(v2));
             let (m1, m2) = (self.normal(n1), self.normal(n2));
-            let nearly_flat = dot(o1, o2) > 0.8 * norm(o1) * norm(o2);
+            let nearly_flat = dot(o1, o2) > 0.985 * norm(o1) * norm(o2);
             let oriented = dot(m1, o1) > 0.0 && dot(m2, o1) > 0.0 && dot(m1, m2) > 0.0;
             if q_new >= q_old || !nearly_flat || !oriented {
                 continue;
@@ -489,6 +538,10 @@ impl<'a> Work<'a> {
             touched[t1] = true;
             touched[t2] = true;
             added.insert(key);
+            valence[p] -= 1;
+            valence[q] -= 1;
+            valence[c] += 1;
+            valence[d] += 1;
             count += 1;
         }
         count
@@ -764,5 +817,52 @@ mod tests {
         let share = a0 / s.n_cells() as f64;
         assert!((a1 - a0).abs() < 0.1 * share, "area {a0} → {a1}");
         assert!((v1 - v0).abs() < 0.1 * share, "volume {v0} → {v1}");
+        // Flips that take every chance (q_t_max = 1) still leave no vertex of valence 3.
+        assert_eq!(valences(&r).iter().filter(|&&v| v < 4).count(), 0);
+    }
+
+    fn valences(s: &Surface) -> Vec<usize> {
+        let mut v = vec![0; s.flat.vertices.len()];
+        for t in &s.flat.triangles {
+            for &a in t {
+                v[a] += 1;
+            }
+        }
+        v
+    }
+
+    /// A vertex with three triangles (a pyramid tip) is removed: its triangles become one,
+    /// the surface stays closed and oriented, and no vertex of valence below 3 appears.
+    #[test]
+    fn a_vertex_of_valence_three_is_removed() {
+        let (s, _) = crate::mesh::load::load_surface("perturbed-sphere:2", 2).unwrap();
+        // Split one triangle at its centroid (on the flat triangle: a tip).
+        let mut tris = s.flat.triangles.clone();
+        let t = tris[0];
+        let mut verts = s.flat.vertices.clone();
+        let c: Vec3 =
+            std::array::from_fn(|i| (verts[t[0]][i] + verts[t[1]][i] + verts[t[2]][i]) / 3.0);
+        let m = verts.len();
+        verts.push(c);
+        tris[0] = [t[0], t[1], m];
+        tris.push([t[1], t[2], m]);
+        tris.push([t[2], t[0], m]);
+        let flat = TriMesh {
+            vertices: verts,
+            triangles: tris,
+        };
+        let s = Surface::new("tip", flat, 2, None);
+        assert_eq!(valences(&s).iter().filter(|&&v| v == 3).count(), 1);
+        let p = RemeshParams {
+            l_hi: f64::INFINITY,
+            l_lo: 0.0,
+            q_t_max: f64::INFINITY,
+        };
+        let (r, _, st) = remesh(&s, &p, &Fields::default()).expect("the tip to remove");
+        assert_eq!(st.collapses, 1, "{st:?}");
+        closed_manifold(&r);
+        assert_eq!(r.n_cells(), s.n_cells() - 2);
+        assert!(valences(&r).iter().all(|&v| v >= 3));
+        assert_eq!(valences(&r).iter().filter(|&&v| v == 3).count(), 0);
     }
 }

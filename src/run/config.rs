@@ -43,6 +43,25 @@ fn on_off(s: &str) -> Result<bool, String> {
     }
 }
 
+/// The energy whose growth the energy law bounds (method §10).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnergyLaw {
+    /// E_total with the step's H (solved on S^n, so it lags the surface by one step).
+    #[default]
+    Scheme,
+    /// E_total with E_H from the discrete curvature of S^{n+1} itself.
+    Surface,
+}
+
+fn energy_law(s: &str) -> Result<EnergyLaw, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "scheme" => Ok(EnergyLaw::Scheme),
+        "surface" => Ok(EnergyLaw::Surface),
+        _ => Err(format!("expected surface or scheme, got {s:?}")),
+    }
+}
+
 /// `--no-X` flags: present means X = false.
 fn negated(s: &str) -> Result<bool, String> {
     on_off(s).map(|v| !v)
@@ -168,6 +187,12 @@ pub struct RunOptions {
     /// for adaptive runs, off otherwise).
     #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub hold_invariants: Option<bool>,
+    /// Which energy the energy law checks (method §10): `surface` takes E_H from the
+    /// curvature of the new surface itself (one extra mass solve per step; free of the
+    /// semi-implicit lag of the step's H, but moved by remeshing), `scheme` from the step's
+    /// H, solved on the previous surface (default scheme; method §10 has both measured).
+    #[arg(long, value_parser = energy_law, value_name = "surface|scheme")]
+    pub energy_law: Option<EnergyLaw>,
     /// Times at which a VTU frame is written, comma-separated (adaptive runs end a step on
     /// each); added to the regular frames.
     #[arg(long, value_delimiter = ',')]
@@ -296,6 +321,9 @@ pub struct RunConfig {
     /// Drift correction of area and volume.
     #[serde(default)]
     pub hold_invariants: bool,
+    /// The energy the energy law checks.
+    #[serde(default)]
+    pub energy_law: EnergyLaw,
     /// Solver backend.
     #[serde(default)]
     pub solver: crate::solve::SolverKind,
@@ -519,6 +547,7 @@ impl RunOptions {
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
+            energy_law: self.energy_law.unwrap_or_default(),
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self
                 .tau_min

@@ -3,6 +3,7 @@
 //! step's local error estimate) and the bookkeeping of the extrema it
 //! and the summary read.
 
+use super::config::EnergyLaw;
 use super::estimate::{estimate, Estimate, Scales};
 use super::Run;
 use crate::fe::geometry::{norm, Vec3};
@@ -26,7 +27,7 @@ impl Run {
         if r.lambda_guarded {
             e.lambda_guarded_steps += 1;
         }
-        e.last_e_total = d.e_total;
+        e.last_e_total = d.e_total_law();
         let disp = self
             .surface
             .nodes
@@ -70,7 +71,7 @@ impl Run {
         {
             return Err(other("non-finite mean curvature, pressure or λ".into()));
         }
-        let d = match diagnostics(
+        let mut d = match diagnostics(
             &self.surface,
             &self.re_el,
             &self.state,
@@ -85,6 +86,8 @@ impl Run {
                 )))
             }
         };
+        d.e_helfrich_surface = super::surface_energy(&self.config, &self.surface, &self.re_el)
+            .map_err(|e| other(format!("the surface's curvature: {e}")))?;
         let c = &self.config;
         let d0 = &self.diag0;
         if d.min_sqrt_g < 1e-6 * d0.min_sqrt_g {
@@ -133,31 +136,31 @@ impl Run {
         let est_seconds = t.elapsed().as_secs_f64();
         let mut bound = self.energy_bound(&est, before);
         let prev = self.extrema.last_e_total;
-        let growth = (d.e_total - prev) / prev.abs().max(f64::MIN_POSITIVE);
-        // A retry after an energy-law rejection: the part of the growth that does not vanish
-        // as τ → 0, extrapolated linearly from the two attempts, is the semi-implicit lag
-        // (see `energy_bound`), not a time error; the bound takes it in, beyond the cap
-        // too (measured: after the first step of bunny:1500's burst the lag is 11 % of
-        // E_total at any τ, and with the cap the run stopped at τ_min). A growth in time
-        // vanishes with τ and is still caught.
+        let growth = (d.e_total_law() - prev) / prev.abs().max(f64::MIN_POSITIVE);
+        // `--energy-law scheme`, a retry after an energy-law rejection: the part of the
+        // growth that does not vanish as τ → 0, extrapolated linearly from the two attempts,
+        // is the semi-implicit lag (see `energy_bound`), not a time error; the bound takes it
+        // in, up to the cap. (Uncapped, it once let a bunny run through E_total = 52 → 8.7e7
+        // at τ → 0, a blow-up that this extrapolation cannot tell from a lag; measured.) The
+        // surface's own energy (the adaptive default) has no lag to allow for.
         let (g1, t1, tau) = (
             self.control.trip_growth,
             self.control.trip_tau,
             self.stepper.params.tau,
         );
-        if t1 > tau && growth.is_finite() {
+        if t1 > tau && growth.is_finite() && self.config.energy_law == EnergyLaw::Scheme {
             let lag = ((growth * t1 - g1 * tau) / (t1 - tau)).max(0.0);
-            bound = bound.max(lag);
+            bound = bound.max(lag.min(self.config.max_energy_growth));
         }
         // The relative 1e−9 keeps a bound extrapolated from the attempt itself (then equal to
         // its growth up to rounding) from rejecting it.
-        if d.e_total.is_nan() || growth > bound * (1.0 + 1e-9) + ENERGY_ROUND_OFF {
+        if d.e_total_law().is_nan() || growth > bound * (1.0 + 1e-9) + ENERGY_ROUND_OFF {
             self.control.trip_growth = growth;
             self.control.trip_tau = tau;
             return Err(Trip {
                 why: format!(
                     "E_total grew from {prev:e} to {:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}",
-                    d.e_total
+                    d.e_total_law()
                 ),
                 energy: Some(growth / bound.max(f64::MIN_POSITIVE)),
             });
@@ -194,6 +197,9 @@ impl Run {
         let cap = self.config.max_energy_growth;
         if before.step == 0 && self.config.mesh_diffusivity.is_none() {
             cap
+        } else if self.config.energy_law == EnergyLaw::Surface {
+            // The surface's own energy carries no lag: the step's local error alone.
+            est.energy().max(self.control.eps_prev).min(cap)
         } else {
             est.energy()
                 .max(self.control.eps_prev)

@@ -107,6 +107,22 @@ fn machinery(
     Ok((stepper, backend, notices))
 }
 
+/// E_H of the surface itself where the energy law checks it (method §10: the step's H was
+/// solved on the previous surface; the curvature of S^{n+1} is one more mass solve).
+fn surface_energy(
+    config: &RunConfig,
+    surface: &Surface,
+    re_el: &ReferenceElement,
+) -> Result<Option<f64>, crate::scheme::curvature::CurvatureError> {
+    if config.energy_law != config::EnergyLaw::Surface {
+        return Ok(None);
+    }
+    let h = crate::scheme::curvature::discrete_mean_curvature(surface, re_el)?;
+    Ok(Some(crate::scheme::diagnostics::helfrich_energy(
+        surface, re_el, &h, config.be,
+    )?))
+}
+
 /// The drift correction's targets: the initial area, and the initial volume where the
 /// constraint holds it.
 fn targets(config: &RunConfig, d0: &Diagnostics) -> Option<crate::scheme::step::InvariantTargets> {
@@ -172,8 +188,9 @@ impl Run {
                 config.relax
             ));
         }
-        let diag0 =
+        let mut diag0 =
             diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
+        diag0.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
         let remesh = config
             .remesh
             .then(|| crate::mesh::remesh::RemeshParams::from_initial(&surface));
@@ -195,7 +212,7 @@ impl Run {
             diag: diag0,
             diag0,
             extrema: Extrema {
-                last_e_total: diag0.e_total,
+                last_e_total: diag0.e_total_law(),
                 q_s_max: diag0.q_s,
                 ..Default::default()
             },
@@ -279,8 +296,9 @@ impl Run {
                 .filter(|_| config.hold_invariants),
             None => targets(&config, &ck.diag0),
         };
-        let diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
+        let mut diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
             .map_err(StepError::from)?;
+        diag.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
         let frames = Frames::resume(dir, config.vtu, ck.state.t)?;
         Ok(Self {
@@ -348,6 +366,7 @@ impl Run {
             remesh: event.stats,
             remesh_jumps: event.jumps,
             triangles: self.surface.n_cells(),
+            e_helfrich_surface: d.e_helfrich_surface,
         };
         self.csv.write(&row)?;
         Ok(())
@@ -429,13 +448,14 @@ impl Run {
             self.config.be,
         )
         .map_err(StepError::from)?;
+        self.diag.e_helfrich_surface = surface_energy(&self.config, &self.surface, &self.re_el)?;
         let rel = |a: f64, b: f64| (a - b) / b.abs().max(f64::MIN_POSITIVE);
         let event = RemeshEvent {
             stats,
             jumps: [
                 rel(self.diag.area, before.area),
                 rel(self.diag.volume, before.volume),
-                rel(self.diag.e_total, before.e_total),
+                rel(self.diag.e_total_law(), before.e_total_law()),
             ],
         };
         // The drift correction keeps its targets |S⁰|, |Ω⁰|, and the jump is steered back
@@ -450,7 +470,7 @@ impl Run {
             *m = m.max(j.abs());
         }
         // The energy law continues from the remeshed surface's energy.
-        e.last_e_total = self.diag.e_total;
+        e.last_e_total = self.diag.e_total_law();
         e.q_s_max = e.q_s_max.max(self.diag.q_s);
         e.seconds.remesh += t.elapsed().as_secs_f64();
         Ok(event)

@@ -43,6 +43,49 @@ pub struct Diagnostics {
     /// The element where √g is smallest, and that quadrature point's position.
     #[serde(default)]
     pub min_sqrt_g_at: (usize, Vec3),
+    /// E_H of the surface itself: 1/(2Be) ∫ H_S² with H_S the discrete mean curvature of
+    /// S (method §6, [`super::curvature::discrete_mean_curvature`]) instead of the step's H,
+    /// which was solved on the previous surface. Only where the energy law asks for it.
+    #[serde(default)]
+    pub e_helfrich_surface: Option<f64>,
+}
+
+impl Diagnostics {
+    /// E_total with E_H of the surface itself where that was evaluated, else E_total.
+    pub fn e_total_law(&self) -> f64 {
+        match self.e_helfrich_surface {
+            Some(e) => self.e_total - self.e_helfrich + e,
+            None => self.e_total,
+        }
+    }
+}
+
+/// E_H = 1/(2Be) ∫ H² of nodal values `h` on `surface`.
+pub fn helfrich_energy(
+    surface: &Surface,
+    re_el: &ReferenceElement,
+    h: &[f64],
+    be: f64,
+) -> Result<f64, DegenerateElement> {
+    let nl = re_el.n_nodes();
+    let parts: Result<Vec<f64>, DegenerateElement> = (0..surface.n_cells())
+        .into_par_iter()
+        .map_init(Vec::new, |nodes, e| {
+            surface.cell_nodes(e, nodes);
+            let geo =
+                ElementGeometry::compute(re_el, nodes).ok_or(DegenerateElement { element: e })?;
+            let cell = surface.velocity.cell(e);
+            let mut s = 0.0;
+            for (q, g) in geo.points.iter().enumerate() {
+                let phi = &re_el.evals[q].values;
+                let hq: f64 = (0..nl).map(|a| phi[a] * h[cell[a]]).sum();
+                s += g.da * hq * hq;
+            }
+            Ok(s)
+        })
+        .collect();
+    // Summed in element order: the same bits whatever the thread count.
+    Ok(parts?.iter().sum::<f64>() / (2.0 * be))
 }
 
 #[derive(Default, Clone, Copy)]
@@ -152,5 +195,6 @@ pub fn diagnostics(
         h,
         min_sqrt_g: s.min_g,
         min_sqrt_g_at: s.min_at,
+        e_helfrich_surface: None,
     })
 }

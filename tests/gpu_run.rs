@@ -56,6 +56,10 @@ fn gpu_f64_run_matches_cpu_run() {
         }
         for (rg, rc) in g.rows.iter().zip(&c.rows) {
             let (a, b) = (rg[j], rc[j]);
+            // A column neither run evaluated (empty cells) is equal.
+            if a.is_nan() && b.is_nan() {
+                continue;
+            }
             // 1e-10 relative; quantities at round-off level (|Φ(λ)| ~ 1e-16, ∫u at rest)
             // get an absolute floor of 1e-13, far below anything physical here.
             assert!(

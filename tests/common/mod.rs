@@ -21,7 +21,18 @@ impl Csv {
         let lines: Vec<String> = it.map(String::from).collect();
         let rows = lines
             .iter()
-            .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())
+            // An empty cell (a column the run did not evaluate) reads as NaN.
+            .map(|l| {
+                l.split(',')
+                    .map(|v| {
+                        if v.is_empty() {
+                            f64::NAN
+                        } else {
+                            v.parse::<f64>().unwrap()
+                        }
+                    })
+                    .collect()
+            })
             .collect();
         Csv {
             header,

@@ -55,14 +55,15 @@ impl RemeshParams {
     /// local velocity that a smaller τ makes larger, and every adaptive bunny run with flips
     /// (any or only nearly flat pairs) blew up at τ → 0 by t = 0.044, the run without them
     /// reached t = 0.053 (measured, docs/results/adaptive.md). Flips stay available with a
-    /// finite q_t_max.
+    /// q_t_max below f64::MAX.
     pub fn from_initial(surface: &Surface) -> Self {
         let (h_max, q_s, _) = surface.edge_stats();
         let h_min = h_max / q_s;
         Self {
             l_hi: 1.5 * h_max,
             l_lo: 0.5 * h_min,
-            q_t_max: f64::INFINITY,
+            // f64::MAX, not ∞: the checkpoint header is JSON, where ∞ has no spelling.
+            q_t_max: f64::MAX,
         }
     }
 }

@@ -347,7 +347,8 @@ pub struct RunConfig {
 /// tol 1e−2: D = 10, 650 steps with 310 rejections; D = 1, 94 steps with 33); where
 /// D ≪ h²/(time scale of the flow) the mesh lags the flow (measured on the bunny's burst:
 /// with D = 1 a retry after the sixth step raised E_total by 23 % at any τ, and the run
-/// stopped; with D = 10 it runs). 10 is the safe side of the two.
+/// stopped; with D = 10 it runs). 10 is the safe side of the two; the bunny scene takes 100
+/// (its `SceneDefaults::adaptive_mesh_diffusivity`, measured there).
 pub const ADAPTIVE_MESH_DIFFUSIVITY: f64 = 10.0;
 
 fn default_tol() -> f64 {
@@ -541,7 +542,7 @@ impl RunOptions {
                 .or(self
                     .adaptive
                     .unwrap_or(false)
-                    .then_some(ADAPTIVE_MESH_DIFFUSIVITY)),
+                    .then_some(d.adaptive_mesh_diffusivity)),
             adaptive: self.adaptive.unwrap_or(false),
             remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
             hold_invariants: self

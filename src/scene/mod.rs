@@ -39,6 +39,8 @@ pub struct SceneDefaults {
     pub volume_constraint: bool,
     /// Node lifting for file meshes.
     pub lift: crate::mesh::Lifting,
+    /// D of the rate form for adaptive runs without `--mesh-diffusivity` (method §10).
+    pub adaptive_mesh_diffusivity: f64,
 }
 
 impl Scene {
@@ -75,6 +77,7 @@ impl Scene {
                 be: 2.0,
                 volume_constraint: false,
                 lift: crate::mesh::Lifting::Flat,
+                adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
@@ -85,6 +88,7 @@ impl Scene {
                 be: 2.0,
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
+                adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
             },
             // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
@@ -99,6 +103,13 @@ impl Scene {
                 be: 2.0,
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
+                // After the burst the flow stretches the ears and every step splits edges
+                // there; with D = 10 the mesh then moves tangentially at |Y|/τ ≈ 430 (the
+                // fluid at 15) and E_kin grows until the run stops at t = 0.052; with
+                // D = 100 it reaches t = 0.072, D = 1000 0.068 (measured,
+                // docs/results/adaptive.md). D = 100 stops the perturbed sphere at t = 55,
+                // so it is the bunny's alone.
+                adaptive_mesh_diffusivity: 100.0,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
@@ -109,6 +120,7 @@ impl Scene {
                 be: 2.0,
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
+                adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
             },
         }
     }

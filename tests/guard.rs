@@ -1,6 +1,8 @@
 //! The stability guard: each condition, provoked on purpose, ends the run with a status that
 //! names it, a non-zero exit, a loadable last-good checkpoint, and no NaN in any file.
 
+mod common;
+use common::Csv;
 use std::path::Path;
 use std::process::Command;
 
@@ -256,39 +258,20 @@ fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
         ],
     );
     assert_eq!(code, Some(0), "{}", s["status"]);
-    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (e, b, j) = (col("e_total"), col("e_bound"), col("remesh_d_energy"));
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    assert!(rows.len() > 3);
-    for w in rows.windows(2) {
-        let before_remesh = w[1][e] / (1.0 + w[1][j]);
-        let growth = (before_remesh - w[0][e]) / w[0][e];
-        assert!(
-            growth <= w[1][b] * (1.0 + 1e-9) + fds_gpu::run::ENERGY_FLOOR,
-            "step {}: E_total grew by {growth:e}, bound {:e}",
-            w[1][0],
-            w[1][b]
-        );
-    }
+    let csv = Csv::read(&dir.join("diagnostics.csv"));
+    let e = csv.col("e_total");
+    assert!(e.len() > 3);
+    assert_energy_law(&csv, &e, "E_total");
     assert!(
         s["rejected_steps"].as_u64().unwrap() > 0,
         "τ = 1e-3 from rest is rejected"
     );
     println!(
         "bunny τ = 1e-3 adaptive: {} steps, {} rejected, E_total {} → {}",
-        rows.len() - 1,
+        e.len() - 1,
         s["rejected_steps"],
-        rows[0][e],
-        rows[rows.len() - 1][e]
+        e[0],
+        e[e.len() - 1]
     );
 }
 
@@ -316,40 +299,39 @@ fn the_surface_energy_law_holds_its_bound() {
         ],
     );
     assert_eq!(code, Some(0), "{}", s["status"]);
-    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (e, eh, ehs, b, j) = (
-        col("e_total"),
-        col("e_helfrich"),
-        col("e_helfrich_surface"),
-        col("e_bound"),
-        col("remesh_d_energy"),
+    let csv = Csv::read(&dir.join("diagnostics.csv"));
+    let (e, eh, ehs) = (
+        csv.col("e_total"),
+        csv.col("e_helfrich"),
+        csv.col("e_helfrich_surface"),
     );
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect()
+    assert!(e.len() > 3);
+    let law: Vec<f64> = (0..e.len())
+        .map(|i| {
+            assert!(ehs[i].is_finite(), "row {i}: no e_helfrich_surface");
+            e[i] - eh[i] + ehs[i]
         })
         .collect();
-    assert!(rows.len() > 3);
-    let law: Vec<f64> = rows
-        .iter()
-        .map(|r| {
-            assert!(r[ehs].is_finite(), "step {}: no e_helfrich_surface", r[0]);
-            r[e] - r[eh] + r[ehs]
-        })
-        .collect();
-    for i in 1..rows.len() {
-        let before_remesh = law[i] / (1.0 + rows[i][j]);
-        let growth = (before_remesh - law[i - 1]) / law[i - 1];
+    assert_energy_law(&csv, &law, "the surface's E_total");
+}
+
+/// No accepted step raises `energy` (one value per row) by more than the bound the row
+/// records (`e_bound`, relative, plus the guard's 1e−6 floor), read before the step's
+/// remeshing event (`remesh_d_energy`), as the guard sees it.
+fn assert_energy_law(csv: &Csv, energy: &[f64], what: &str) {
+    let (step, bound, jump) = (
+        csv.col("step"),
+        csv.col("e_bound"),
+        csv.col("remesh_d_energy"),
+    );
+    for i in 1..energy.len() {
+        let before_remesh = energy[i] / (1.0 + jump[i]);
+        let growth = (before_remesh - energy[i - 1]) / energy[i - 1];
         assert!(
-            growth <= rows[i][b] * (1.0 + 1e-9) + fds_gpu::run::ENERGY_FLOOR,
-            "step {}: the surface's E_total grew by {growth:e}, bound {:e}",
-            rows[i][0],
-            rows[i][b]
+            growth <= bound[i] * (1.0 + 1e-9) + fds_gpu::run::ENERGY_FLOOR,
+            "step {}: {what} grew by {growth:e}, bound {:e}",
+            step[i],
+            bound[i]
         );
     }
 }

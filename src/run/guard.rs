@@ -86,8 +86,6 @@ impl Run {
                 )))
             }
         };
-        d.e_helfrich_surface = super::surface_energy(&self.config, &self.surface, &self.re_el)
-            .map_err(|e| other(format!("the surface's curvature: {e}")))?;
         let c = &self.config;
         let d0 = &self.diag0;
         if d.min_sqrt_g < 1e-6 * d0.min_sqrt_g {
@@ -117,6 +115,9 @@ impl Run {
                 d.q_s, c.max_q_s
             )));
         }
+        // The surface's own E_H (one mass solve) only for a step the cheap checks passed.
+        d.e_helfrich_surface = super::surface_energy(&self.config, &self.surface, &self.re_el)
+            .map_err(|e| other(format!("the surface's curvature: {e}")))?;
         let t = std::time::Instant::now();
         let normals = crate::measure::nodal_normals(&self.surface, &self.re_el);
         let est = estimate(

@@ -248,3 +248,38 @@ fn adaptive_resume_is_bit_identical() {
         "resumed adaptive diagnostics differ"
     );
 }
+
+/// A header that JSON cannot hold (∞ once stood in `q_t_max` and made every checkpoint of
+/// remeshed runs unloadable): writing it fails with an error that names the field, instead
+/// of leaving a checkpoint that does not load.
+#[test]
+fn a_non_finite_header_value_is_refused_by_name() {
+    use fds_gpu::run::{Run, RunOptions};
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = RunOptions {
+        scenario: Some("perturbed-sphere".into()),
+        mesh: Some("perturbed-sphere:1".into()),
+        steps: Some(1),
+        out: Some(tmp.path().join("r")),
+        quiet: Some(true),
+        vtu: Some(false),
+        ..Default::default()
+    };
+    let cfg = opts.resolve().unwrap();
+    let mut run = Run::new(
+        cfg,
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    )
+    .unwrap();
+    let mut p = fds_gpu::mesh::remesh::RemeshParams::from_initial(&run.surface);
+    p.q_t_max = f64::INFINITY;
+    run.remesh = Some(p);
+    let err = run.checkpoint().unwrap_err().to_string();
+    assert!(
+        err.contains("non-finite") && err.contains("remesh.q_t_max"),
+        "{err}"
+    );
+    p.q_t_max = f64::MAX;
+    run.remesh = Some(p);
+    run.checkpoint().expect("a finite header is written");
+}

@@ -88,6 +88,37 @@ struct Header {
     targets: Option<(f64, f64)>,
 }
 
+/// The fields of the header that serialize as JSON null: the non-finite numbers, and the
+/// options that are None (listed too; the message says which kind to look for).
+fn non_finite_fields(header: &Header) -> Vec<String> {
+    fn walk(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Null => out.push(path.to_string()),
+            serde_json::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    walk(x, &format!("{path}[{i}]"), out);
+                }
+            }
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    walk(x, &p, out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    if let Ok(v) = serde_json::to_value(header) {
+        walk(&v, "", &mut out);
+    }
+    out
+}
+
 /// Writes a checkpoint atomically.
 pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
     let header = Header {
@@ -112,6 +143,19 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         path: path.display().to_string(),
         msg: e.to_string(),
     })?;
+    // JSON has no ∞ or NaN: serde_json writes them as null, and the header would not read
+    // back (a q_t_max = ∞ once made every checkpoint of remeshed runs unloadable). Refuse
+    // to write such a header, naming the fields.
+    if let Err(e) = serde_json::from_slice::<Header>(&json) {
+        return Err(CheckpointError::Invalid {
+            path: path.display().to_string(),
+            msg: format!(
+                "the header would not read back ({e}): a non-finite number (∞ or NaN) among \
+                 {}; JSON cannot hold it",
+                non_finite_fields(&header).join(", ")
+            ),
+        });
+    }
     let n = ck.nodes.len();
     let mut buf = Vec::with_capacity(16 + json.len() + 8 * (14 * n + ck.state.p.len()));
     buf.extend_from_slice(MAGIC);

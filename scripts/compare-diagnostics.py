@@ -4,9 +4,11 @@
     python3 scripts/compare-diagnostics.py A B [--rel 1e-9] [--floor 1e-5] [--exact]
 
 Every column but wall_s and t_* (timings) must agree to --rel relative, measured as
-|a - b| / max(|a|, |b|, floor): columns that sit near zero (phi, the momentum, d_volume,
-omega of a body at rest), whose values are round-off, are judged against the absolute
-floor (default 1e-5); --exact demands bit-identical values. A and B may be run directories or
+|a - b| / max(|a|, |b|, s): s is the natural scale of a column whose value is a
+cancellation of O(s) terms (the momentum against max_u*area, l_z against max_u*area*R,
+omega against max_u/R, R the radius of the sphere of the same area), else the absolute
+floor (default 1e-5), for the other columns that sit near zero at round-off (phi,
+d_volume); --exact demands bit-identical values. A and B may be run directories or
 parent directories holding several runs with the same names. Exit 1 on any difference.
 """
 import csv, math, os, sys
@@ -27,6 +29,25 @@ def compare(a, b, rel, floor, exact):
         return [f"{len(ra)} rows vs {len(rb)}"]
     bad = []
     worst = (0.0, "")
+
+    def column(name):
+        j = ha.index(name)
+        return [float(r[j]) for r in ra]
+
+    max_u, area = (column("max_u"), column("area")) if "max_u" in ha else (None, None)
+
+    def scale(name, i):
+        if max_u is None:
+            return floor
+        r = math.sqrt(area[i] / (4 * math.pi))
+        if name in ("momentum_x", "momentum_y", "momentum_z"):
+            return max_u[i] * area[i]
+        if name == "l_z":
+            return max_u[i] * area[i] * r
+        if name == "omega":
+            return max_u[i] / r
+        return floor
+
     for j, name in enumerate(ha):
         if name == "wall_s" or name.startswith("t_") or name.endswith("_s"):
             continue
@@ -48,7 +69,7 @@ def compare(a, b, rel, floor, exact):
         for i, (x, y) in enumerate(zip(fa, fb)):
             if x == y or (math.isnan(x) and math.isnan(y)):
                 continue
-            d = abs(x - y) / max(abs(x), abs(y), floor, 1e-300)
+            d = abs(x - y) / max(abs(x), abs(y), scale(name, i), 1e-300)
             if d > worst[0]:
                 worst = (d, f"{name} row {i}")
             if d > rel:

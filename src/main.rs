@@ -9,16 +9,53 @@ use cli::{report, run, study};
 use fds_gpu::run::Run;
 use std::path::PathBuf;
 
-fn main() {
+pub fn main() {
+    #[cfg(fds_mpi)]
+    mpi_start();
     let runtime_dir = quiet_headless_vulkan();
-    let result = real_main();
+    // Parse without letting clap exit the process: under MPI rank 0 must finalize first.
+    let code = match Cli::try_parse() {
+        Err(e) => {
+            let _ = e.print();
+            e.exit_code()
+        }
+        Ok(cli) => match real_main(cli) {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                1
+            }
+        },
+    };
     if let Some(d) = runtime_dir {
         let _ = std::fs::remove_dir_all(d);
     }
-    if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+    // Rank 0, success or error: the other ranks leave their loop and all finalize, so
+    // mpirun reports this rank's exit status and one message.
+    #[cfg(fds_mpi)]
+    fds_gpu::solve::mpi::finalize();
+    std::process::exit(code);
+}
+
+/// MPI builds: ranks other than 0 serve rank 0's MUMPS calls and never run the program
+/// (they print nothing and write nothing); a panic on rank 0 aborts every rank.
+#[cfg(fds_mpi)]
+fn mpi_start() {
+    let world = match fds_gpu::solve::mpi::init() {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
+    };
+    if world.rank != 0 {
+        std::process::exit(fds_gpu::solve::mpi::serve());
     }
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        report(info);
+        fds_gpu::solve::mpi::abort(101);
+    }));
 }
 
 /// Mesa's Vulkan drivers print "error: XDG_RUNTIME_DIR is invalid" on headless machines
@@ -38,8 +75,7 @@ fn quiet_headless_vulkan() -> Option<PathBuf> {
     None
 }
 
-fn real_main() -> Result<()> {
-    let cli = Cli::parse();
+fn real_main(cli: Cli) -> Result<()> {
     match cli.command {
         None => {
             if cli.run.options.scenario.is_none()

@@ -28,7 +28,7 @@ pub fn run_cmd(a: &RunArgs) -> Result<()> {
     let cfg = a.options()?.resolve()?;
     if !cfg.quiet {
         println!(
-            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | solver {}{} | out {}",
+            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | solver {}{}{} | out {}",
             cfg.scenario.name(),
             cfg.mesh,
             cfg.order,
@@ -40,6 +40,10 @@ pub fn run_cmd(a: &RunArgs) -> Result<()> {
             if cfg.volume_constraint { "on" } else { "off" },
             cfg.solver,
             if cfg.reuse_lu { " + LU reuse" } else { "" },
+            match fds_gpu::solve::mpi_ranks() {
+                1 => String::new(),
+                n => format!(" on {n} MPI ranks"),
+            },
             cfg.out.display()
         );
     }

@@ -158,6 +158,11 @@ pub struct Summary {
     pub solver: String,
     /// Numeric factorizations done (fewer than steps with LU reuse).
     pub factorizations: usize,
+    /// MPI ranks taking part in the solves (1: the sequential build, or one rank).
+    pub mpi_ranks: usize,
+    /// MUMPS's report of the last factorization (null for the other solvers): entries of
+    /// the factors, flops of the elimination, memory in MB in all and on the largest rank.
+    pub mumps_factors: Option<MumpsFactors>,
     /// Killing residuals r₀…r₃ at the final state (killing scene only).
     pub killing_residuals: Option<crate::scheme::killing::KillingResiduals>,
     /// Spread (max − min) of ω over the last quarter of the run.
@@ -166,7 +171,41 @@ pub struct Summary {
     pub status: String,
 }
 
+/// What MUMPS reports of its last factorization (for the memory and time estimates of
+/// larger runs, docs/results/mpi.md).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct MumpsFactors {
+    /// Entries of L + U (INFOG(29)).
+    pub entries: usize,
+    /// Flops of the elimination (RINFOG(3)).
+    pub flops: f64,
+    /// Memory of the factorization summed over the ranks, MB (INFOG(22)).
+    pub memory_mb: usize,
+    /// Memory of the largest rank, MB (INFOG(21)).
+    pub max_rank_memory_mb: usize,
+}
+
 impl Run {
+    #[cfg(fds_mumps)]
+    fn mumps_factors(&self) -> Option<MumpsFactors> {
+        self.stepper
+            .solver()
+            .backend()
+            .stats()
+            .mumps
+            .map(|m| MumpsFactors {
+                entries: m.entries,
+                flops: m.flops,
+                memory_mb: m.memory_mb,
+                max_rank_memory_mb: m.max_rank_memory_mb,
+            })
+    }
+
+    #[cfg(not(fds_mumps))]
+    fn mumps_factors(&self) -> Option<MumpsFactors> {
+        None
+    }
+
     /// The summary of the run so far.
     pub fn summary(&self, status: String) -> Summary {
         let d = &self.diag;
@@ -233,6 +272,8 @@ impl Run {
                 }
             ),
             factorizations: self.stepper.solver_stats().factorizations,
+            mpi_ranks: crate::solve::mpi_ranks(),
+            mumps_factors: self.mumps_factors(),
             killing_residuals: None,
             omega_spread_last_quarter: 0.0,
             status,

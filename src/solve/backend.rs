@@ -145,7 +145,7 @@ impl<'de> serde::Deserialize<'de> for SolverKind {
 }
 
 /// What a backend tells about its factorization.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FactorStats {
     /// Dimension.
     pub n: usize,
@@ -156,6 +156,9 @@ pub struct FactorStats {
     /// True when `fill` is the symbolic upper bound rather than the count of the last
     /// factorization (faer allocates inside the bound of chol(AᵀA)).
     pub fill_is_bound: bool,
+    /// What MUMPS reports of its last factorization (flops, memory in all and per rank).
+    #[cfg(fds_mumps)]
+    pub mumps: Option<super::mumps::MumpsStats>,
 }
 
 enum Inner {
@@ -293,6 +296,8 @@ impl SolverBackend {
                 nnz,
                 fill: Some(lu.fill_bound()),
                 fill_is_bound: true,
+                #[cfg(fds_mumps)]
+                mumps: None,
             },
             #[cfg(feature = "umfpack")]
             Inner::Umfpack(u) => FactorStats {
@@ -300,6 +305,8 @@ impl SolverBackend {
                 nnz,
                 fill: u.fill(),
                 fill_is_bound: false,
+                #[cfg(fds_mumps)]
+                mumps: None,
             },
             #[cfg(fds_mumps)]
             Inner::Mumps(m) => FactorStats {
@@ -307,6 +314,7 @@ impl SolverBackend {
                 nnz,
                 fill: m.fill(),
                 fill_is_bound: !m.is_factored(),
+                mumps: Some(m.mumps_stats()),
             },
         }
     }

@@ -9,6 +9,8 @@ pub mod backend;
 pub mod krylov;
 pub mod lu;
 pub mod mm;
+#[cfg(fds_mpi)]
+pub mod mpi;
 #[cfg(fds_mumps)]
 pub mod mumps;
 #[cfg(feature = "umfpack")]
@@ -18,6 +20,19 @@ pub use backend::{FactorStats, SolverBackend, SolverKind};
 pub use krylov::{ReuseOptions, ReuseStats, ReusingSolver, SolveInfo, SolverConfig};
 pub use lu::{FaerOrdering, LuSolver};
 pub use mm::{write_matrix_market, write_vector_mm};
+
+/// Ranks taking part in each MUMPS call: the MPI world's size with the `mpi` feature (once
+/// initialized), else 1.
+pub fn mpi_ranks() -> usize {
+    #[cfg(fds_mpi)]
+    {
+        mpi::world().map_or(1, |w| w.size)
+    }
+    #[cfg(not(fds_mpi))]
+    {
+        1
+    }
+}
 
 /// Errors of the linear solve.
 #[derive(Debug, thiserror::Error)]

@@ -1,5 +1,7 @@
 //! MUMPS (multifrontal LU, Amestoy et al.) through a small C shim (`csrc/mumps_shim.c`),
-//! linked from the system's sequential MUMPS (Debian `libmumps-seq-dev`).
+//! linked from the system's sequential MUMPS (Debian `libmumps-seq-dev`), or with the
+//! `mpi` feature from its MPI build (`libmumps-dev`), where every rank takes part in each
+//! call (see [`super::mpi`]).
 //!
 //! Why MUMPS: the step matrix of method §5 is structurally symmetric but has zero diagonal
 //! entries (the (K) rows for H and the pressure rows). faer's LU bounds its fill by the
@@ -37,12 +39,16 @@ extern "C" {
         mem_mb: *mut c_int,
         delayed: *mut c_int,
         ordering: *mut c_int,
+        mem_mb_max_rank: *mut c_int,
+        flops: *mut f64,
     );
     fn fds_mumps_free(h: *mut c_void);
 }
 
 /// MUMPS's sequential library keeps Fortran module state; one call at a time across
-/// instances (tests run several in parallel threads) keeps that safe.
+/// instances (tests run several in parallel threads) keeps that safe. Under MPI the lock
+/// also keeps each command broadcast and its collective call together (the shim's
+/// MPI_THREAD_SERIALIZED contract).
 static MUMPS_LOCK: Mutex<()> = Mutex::new(());
 
 /// ICNTL(7) = 4: PORD, MUMPS's own nested-dissection/minimum-degree hybrid.
@@ -70,7 +76,7 @@ fn mumps_err(what: &str, info1: c_int, info2: c_int) -> SolveError {
 }
 
 /// Sizes MUMPS reports of its factorization.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MumpsStats {
     /// Entries of the factors (after a factorization; the analysis estimate before).
     pub entries: usize,
@@ -80,6 +86,11 @@ pub struct MumpsStats {
     pub delayed: usize,
     /// The ordering used, INFOG(7) (0 AMD, 2 AMF, 3 SCOTCH, 4 PORD, 5 METIS, 6 QAMD).
     pub ordering: i32,
+    /// The largest memory of one rank in the last factorization, MB (INFOG(21); equal to
+    /// `memory_mb` on one rank).
+    pub max_rank_memory_mb: usize,
+    /// Floating-point operations of the elimination (RINFOG(3)).
+    pub flops: f64,
 }
 
 /// MUMPS bound to one pattern: analysis at construction, numeric factorization per step.
@@ -220,15 +231,17 @@ impl MumpsSolver {
 
     /// What MUMPS reports of the factors.
     pub fn mumps_stats(&self) -> MumpsStats {
-        let (mut e, mut m, mut d, mut o) = (0i64, 0, 0, 0);
+        let (mut e, mut m, mut d, mut o, mut mr, mut f) = (0i64, 0, 0, 0, 0, 0.0);
         let _g = MUMPS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-        // SAFETY: a live instance; the outputs are plain integers.
-        unsafe { fds_mumps_stats(self.handle, &mut e, &mut m, &mut d, &mut o) };
+        // SAFETY: a live instance; the outputs are plain numbers.
+        unsafe { fds_mumps_stats(self.handle, &mut e, &mut m, &mut d, &mut o, &mut mr, &mut f) };
         MumpsStats {
             entries: e.max(0) as usize,
             memory_mb: m.max(0) as usize,
             delayed: d.max(0) as usize,
             ordering: o,
+            max_rank_memory_mb: mr.max(0) as usize,
+            flops: f,
         }
     }
 

@@ -1,0 +1,246 @@
+//! The MPI build (`--features mpi`, binary `fds-gpu-mpi`): `mpirun -np 2` gives the
+//! sequential build's diagnostics to 1e−9 relative, and a bad mesh ends both ranks with one
+//! message and a non-zero exit.
+//!
+//! The MPI binary is built before the tests by the README's test command (`cargo build
+//! --release --features mpi --bin fds-gpu-mpi`): a test cannot run cargo on the target
+//! directory that `cargo test` holds locked. A missing or stale binary fails the test with
+//! that command; it is never skipped.
+
+mod common;
+
+use common::Csv;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant, SystemTime};
+
+const BUILD: &str = "cargo build --release --features mpi --bin fds-gpu-mpi";
+
+/// The MPI binary beside the sequential one, checked to be newer than every source file.
+fn mpi_bin() -> PathBuf {
+    let seq = PathBuf::from(env!("CARGO_BIN_EXE_fds-gpu"));
+    let bin = seq.with_file_name("fds-gpu-mpi");
+    let built = std::fs::metadata(&bin)
+        .and_then(|m| m.modified())
+        .unwrap_or_else(|_| panic!("{} missing: run `{BUILD}` first", bin.display()));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let newest = ["src", "csrc", "shaders", "build.rs", "Cargo.toml"]
+        .iter()
+        .map(|p| newest_mtime(&root.join(p)))
+        .max()
+        .unwrap();
+    assert!(
+        built >= newest,
+        "{} is older than the sources: run `{BUILD}` again",
+        bin.display()
+    );
+    bin
+}
+
+fn newest_mtime(p: &Path) -> SystemTime {
+    let m = std::fs::metadata(p).unwrap();
+    let mut t = m.modified().unwrap();
+    if m.is_dir() {
+        for e in std::fs::read_dir(p).unwrap() {
+            t = t.max(newest_mtime(&e.unwrap().path()));
+        }
+    }
+    t
+}
+
+/// `mpirun -np N fds-gpu-mpi ARGS` with a deadline: a rank left waiting would hang the
+/// suite, which is itself the failure to catch.
+fn mpirun(np: usize, args: &[&str], deadline: Duration) -> Output {
+    let child = Command::new("mpirun")
+        // Root in CI; oversubscribed: this machine has 2 cores.
+        .args(["--allow-run-as-root", "--oversubscribe", "-np"])
+        .arg(np.to_string())
+        .arg(mpi_bin())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("mpirun: {e} (apt-get install openmpi-bin; .ci/setup)"));
+    let pid = child.id();
+    let start = Instant::now();
+    let waiter = std::thread::spawn(move || child.wait_with_output().unwrap());
+    while !waiter.is_finished() {
+        if start.elapsed() > deadline {
+            let _ = Command::new("kill").arg(pid.to_string()).status();
+            panic!("mpirun -np {np} {args:?} did not end within {deadline:?}");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    waiter.join().unwrap()
+}
+
+fn seq(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fds-gpu"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// Every column but the timings agrees to `rel` relative, |a − b| ≤ rel · max(|a|, |b|,
+/// s): s is the column's natural scale where the value is a cancellation of O(s) terms (the
+/// momentum ∫u against max|u|·|S|, l_z against max|u|·|S|·R, ω against max|u|/R, with R
+/// the radius of the sphere of the same area), else the absolute floor `floor` (the rule of
+/// scripts/compare-diagnostics.py). The ranks split the fronts of the factorization
+/// differently from one process, so the sums are reordered: each solve changes in
+/// round-off (κ·ε ≈ 1e−12 here), far below 1e−9 over 20 steps of a stable run; an error in
+/// the distributed solve (a wrong right-hand side, a rank missing its part) is O(1).
+fn assert_equal_diagnostics(a: &Path, b: &Path, rel: f64, floor: f64) {
+    let (ca, cb) = (
+        Csv::read(&a.join("diagnostics.csv")),
+        Csv::read(&b.join("diagnostics.csv")),
+    );
+    assert_eq!(ca.header, cb.header);
+    assert_eq!(ca.rows.len(), cb.rows.len(), "{a:?} vs {b:?}: row counts");
+    let mut worst = (0.0f64, String::new());
+    let (max_u, area) = (ca.col("max_u"), ca.col("area"));
+    let scale = |name: &str, i: usize| {
+        let r = (area[i] / (4.0 * std::f64::consts::PI)).sqrt();
+        match name {
+            "momentum_x" | "momentum_y" | "momentum_z" => max_u[i] * area[i],
+            "l_z" => max_u[i] * area[i] * r,
+            "omega" => max_u[i] / r,
+            _ => floor,
+        }
+    };
+    for (j, name) in ca.header.iter().enumerate() {
+        if name == "wall_s" || name.starts_with("t_") || name.ends_with("_s") {
+            continue;
+        }
+        for (i, (ra, rb)) in ca.rows.iter().zip(&cb.rows).enumerate() {
+            let (x, y) = (ra[j], rb[j]);
+            if x == y || (x.is_nan() && y.is_nan()) {
+                continue;
+            }
+            let d = (x - y).abs() / x.abs().max(y.abs()).max(scale(name, i));
+            // A NaN on one side only is a difference too.
+            if d.is_nan() || d > rel {
+                panic!("{name} row {i}: {x:e} vs {y:e} (relative {d:.2e} > {rel:e})");
+            }
+            if d > worst.0 {
+                worst = (d, format!("{name} row {i}"));
+            }
+        }
+    }
+    common::report(&format!(
+        "mpi: {} vs {}: largest relative difference {:.2e} ({})",
+        a.display(),
+        b.display(),
+        worst.0,
+        worst.1
+    ));
+}
+
+/// np = 2 against the sequential build on perturbed-sphere:2, 20 steps, k = 2 and k = 3.
+#[test]
+fn two_ranks_give_the_sequential_diagnostics() {
+    let tmp = tempfile::tempdir().unwrap();
+    for k in ["2", "3"] {
+        let s = tmp.path().join(format!("seq-k{k}"));
+        let m = tmp.path().join(format!("np2-k{k}"));
+        let args = [
+            "--scenario",
+            "perturbed-sphere",
+            "--mesh",
+            "perturbed-sphere:2",
+            "--order",
+            k,
+            "--steps",
+            "20",
+            "--no-vtu",
+            "--quiet",
+            "--out",
+        ];
+        let out = seq(&[&args[..], &[s.to_str().unwrap()]].concat());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let out = mpirun(
+            2,
+            &[&args[..], &[m.to_str().unwrap()]].concat(),
+            Duration::from_secs(300),
+        );
+        assert!(
+            out.status.success(),
+            "mpirun: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(m.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["mpi_ranks"], 2, "the solve ran on two ranks");
+        assert_eq!(summary["status"], "completed");
+        assert_equal_diagnostics(&s, &m, 1e-9, 1e-5);
+    }
+}
+
+/// A mesh with a hole: rank 0 reports it once, every rank ends, the exit status is non-zero.
+#[test]
+fn a_bad_mesh_ends_every_rank_with_one_message() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = tmp.path().join("open.off");
+    std::fs::write(&mesh, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").unwrap();
+    let out = mpirun(
+        2,
+        &[
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--steps",
+            "2",
+            "--quiet",
+            "--out",
+            tmp.path().join("out").to_str().unwrap(),
+        ],
+        Duration::from_secs(120),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "exit {:?}", out.status);
+    assert_eq!(
+        err.matches("error: ").count(),
+        1,
+        "one message from rank 0, none from rank 1: {err}"
+    );
+    assert!(
+        err.contains("open.off") && err.contains("open (boundary) edge"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// examples/slurm/bunny.sbatch outside Slurm (its mpirun fallback, np = 2) on a small
+/// bunny for two steps: the job script's command line is one the program accepts.
+#[test]
+fn the_slurm_example_runs_outside_slurm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("bunny");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = Command::new("bash")
+        .arg(root.join("examples/slurm/bunny.sbatch"))
+        .current_dir(root)
+        .env_remove("SLURM_JOB_ID")
+        .env("BIN", mpi_bin())
+        .env("OUT", &out_dir)
+        .env("MESH", "bunny:500")
+        .env("ORDER", "2")
+        .env("T_END", "2e-5")
+        .env("MPIRUN_FLAGS", "--allow-run-as-root")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["mpi_ranks"], 2);
+    assert_eq!(summary["order"], 2);
+}

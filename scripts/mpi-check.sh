@@ -43,7 +43,7 @@ equality() {
 }
 
 measure() {
-  printf '%-14s %3s %8s %10s %10s %10s %s\n' case np s/step factor/step solve/step asm/step "peak RSS per rank (GB)"
+  printf '%-14s %3s %8s %10s %10s %10s %s\n' case np s/step factor/step solve/step asm/step "peak RSS per rank (GiB)"
   for case in "bunny20k-k2|--scenario bunny --mesh bunny:20k --order 2 --steps 3" \
               "bunny5k-k3|--scenario bunny --mesh bunny:5k --order 3 --steps 3"; do
     name=${case%%|*}; args=${case#*|}

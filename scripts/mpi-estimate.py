@@ -25,6 +25,7 @@ at the np = 2 value, which overstates the speed-up of 64 ranks (communication gr
 import csv, json, math, os, sys
 
 P3_NODES_70K = 313787  # fds-gpu mesh-info bunny:70k --order 3
+MB = 1e6 / 2**20  # MUMPS's MB (10^6 bytes) in MiB
 
 
 def fit(xs, ys):
@@ -60,7 +61,7 @@ def main():
         b2, _ = fit([int(r["dofs"]) for r in k2], [float(r["flops"]) for r in k2])
         print(f" entries ~ n^{a2:.3f}, flops ~ n^{b2:.3f}")
     print(f"bunny:70k, k = 3: {N:.3e} unknowns, {entries:.3e} factor entries, {flops:.3e} flops,"
-          f" MUMPS memory {entries * mb_per_entry / 1024:.1f} GB on one rank")
+          f" MUMPS memory {entries * mb_per_entry * MB / 1024:.1f} GiB on one rank")
 
     def summary(name, np):
         d = os.path.join(out, "measure", f"{name}-np{np}")
@@ -75,8 +76,10 @@ def main():
     m2, m2max = s2["mumps_factors"]["memory_mb"], s2["mumps_factors"]["max_rank_memory_mb"]
     growth = m2 / m1 - 1  # extra total memory per added rank
     imbalance = m2max / (m2 / 2)
-    # Rank 0's peak at np = 2 holds its MUMPS share (at most the largest rank's) and the rest.
-    rank0_extra_mb = max(rss2[0] / 1024 - m2max, 0.0)
+    # Rank 0's peak at np = 2 holds its MUMPS share (at most the largest rank's) and the rest;
+    # rank 0 is taken to be the largest process (it holds the mesh and the matrix besides).
+    # RSS comes in KiB, MUMPS reports MB of 10^6 bytes: both go to MiB here.
+    rank0_extra_mb = max(rss2[0] / 1024 - m2max * MB, 0.0)
     scale = N / s1["dofs"]
     steps1, steps2 = s1["steps"], s2["steps"]
     f1 = s1["seconds"]["factorization"] / steps1
@@ -88,10 +91,10 @@ def main():
           f" {m2max} MB): growth {growth:.3f} per rank, imbalance {imbalance:.3f}; rank 0 extra"
           f" {rank0_extra_mb:.0f} MB; factorization {f1:.2f} s (np 1), {f2:.2f} s (np 2):"
           f" efficiency {eff:.2f}; {rate / 1e9:.2f} GFlop/s; other phases {other1:.2f} s/step")
-    total_mb_1 = entries * mb_per_entry
+    total_mb_1 = entries * mb_per_entry * MB  # MiB
     extra0 = rank0_extra_mb * scale
     print()
-    print("| np | MUMPS memory per rank (GB) | rank 0 in all (GB) | factorization s/step | other s/step (rank 0) | s/step |")
+    print("| np | MUMPS memory per rank (GiB) | rank 0 in all (GiB) | factorization s/step | other s/step (rank 0) | s/step |")
     print("|---|---|---|---|---|---|")
     for p in nps:
         per_rank = total_mb_1 * (1 + growth * (p - 1)) / p * imbalance / 1024

@@ -21,6 +21,11 @@ pub fn main() {
         }
         Ok(cli) => match real_main(cli) {
             Ok(()) => 0,
+            // The status line ("interrupted at step …; resume with …"), as before.
+            Err(e) if e.downcast_ref::<run::Interrupted>().is_some() => {
+                eprintln!("{e}");
+                130
+            }
             Err(e) => {
                 eprintln!("error: {e:#}");
                 1

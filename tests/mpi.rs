@@ -24,7 +24,7 @@ fn mpi_bin() -> PathBuf {
         .and_then(|m| m.modified())
         .unwrap_or_else(|_| panic!("{} missing: run `{BUILD}` first", bin.display()));
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let newest = ["src", "csrc", "shaders", "build.rs", "Cargo.toml"]
+    let newest = ["src", "csrc", "shaders", "build.rs", "Cargo.toml", "Cargo.lock"]
         .iter()
         .map(|p| newest_mtime(&root.join(p)))
         .max()
@@ -48,30 +48,54 @@ fn newest_mtime(p: &Path) -> SystemTime {
     t
 }
 
-/// `mpirun -np N fds-gpu-mpi ARGS` with a deadline: a rank left waiting would hang the
-/// suite, which is itself the failure to catch.
-fn mpirun(np: usize, args: &[&str], deadline: Duration) -> Output {
-    let child = Command::new("mpirun")
-        // Root in CI; oversubscribed: this machine has 2 cores.
-        .args(["--allow-run-as-root", "--oversubscribe", "-np"])
-        .arg(np.to_string())
-        .arg(mpi_bin())
-        .args(args)
+/// One mpirun at a time: two jobs of 2 ranks on this 2-core machine would each bind their
+/// ranks to the same cores.
+static MPI_JOBS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Runs `cmd` to its end with a deadline: a rank left waiting would hang the suite, which
+/// is itself the failure to catch.
+fn watched(mut cmd: Command, what: &str, deadline: Duration) -> Output {
+    let child = cmd
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap_or_else(|e| panic!("mpirun: {e} (apt-get install openmpi-bin; .ci/setup)"));
+        .unwrap_or_else(|e| panic!("{what}: {e} (apt-get install openmpi-bin; .ci/setup)"));
     let pid = child.id();
     let start = Instant::now();
     let waiter = std::thread::spawn(move || child.wait_with_output().unwrap());
     while !waiter.is_finished() {
         if start.elapsed() > deadline {
             let _ = Command::new("kill").arg(pid.to_string()).status();
-            panic!("mpirun -np {np} {args:?} did not end within {deadline:?}");
+            panic!("{what} did not end within {deadline:?}");
         }
         std::thread::sleep(Duration::from_millis(100));
     }
     waiter.join().unwrap()
+}
+
+/// `mpirun -np N fds-gpu-mpi ARGS`: root in CI, oversubscribed (this machine has 2 cores).
+fn mpirun_cmd(np: usize, args: &[&str]) -> Command {
+    mpirun_with(np, &[], args)
+}
+
+/// The same with extra mpirun options before the program.
+fn mpirun_with(np: usize, options: &[&str], args: &[&str]) -> Command {
+    let mut c = Command::new("mpirun");
+    c.args(["--allow-run-as-root", "--oversubscribe"])
+        .args(options)
+        .arg("-np")
+        .arg(np.to_string())
+        .arg(mpi_bin())
+        .args(args);
+    c
+}
+
+fn mpirun(np: usize, args: &[&str], deadline: Duration) -> Output {
+    watched(
+        mpirun_cmd(np, args),
+        &format!("mpirun -np {np} {args:?}"),
+        deadline,
+    )
 }
 
 fn seq(args: &[&str]) -> Output {
@@ -138,6 +162,7 @@ fn assert_equal_diagnostics(a: &Path, b: &Path, rel: f64, floor: f64) {
 /// np = 2 against the sequential build on perturbed-sphere:2, 20 steps, k = 2 and k = 3.
 #[test]
 fn two_ranks_give_the_sequential_diagnostics() {
+    let _one = MPI_JOBS.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     for k in ["2", "3"] {
         let s = tmp.path().join(format!("seq-k{k}"));
@@ -175,6 +200,11 @@ fn two_ranks_give_the_sequential_diagnostics() {
             serde_json::from_str(&std::fs::read_to_string(m.join("summary.json")).unwrap())
                 .unwrap();
         assert_eq!(summary["mpi_ranks"], 2, "the solve ran on two ranks");
+        let f = &summary["mumps_factors"];
+        assert!(
+            f["max_rank_memory_mb"].as_u64().unwrap() < f["memory_mb"].as_u64().unwrap(),
+            "the factors were shared: {f}"
+        );
         assert_eq!(summary["status"], "completed");
         assert_equal_diagnostics(&s, &m, 1e-9, 1e-5);
     }
@@ -183,6 +213,7 @@ fn two_ranks_give_the_sequential_diagnostics() {
 /// A mesh with a hole: rank 0 reports it once, every rank ends, the exit status is non-zero.
 #[test]
 fn a_bad_mesh_ends_every_rank_with_one_message() {
+    let _one = MPI_JOBS.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let mesh = tmp.path().join("open.off");
     std::fs::write(&mesh, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").unwrap();
@@ -200,7 +231,7 @@ fn a_bad_mesh_ends_every_rank_with_one_message() {
         Duration::from_secs(120),
     );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "exit {:?}", out.status);
+    assert_eq!(out.status.code(), Some(1), "exit {:?}: {err}", out.status);
     assert_eq!(
         err.matches("error: ").count(),
         1,
@@ -220,8 +251,9 @@ fn the_slurm_example_runs_outside_slurm() {
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("bunny");
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new("bash")
-        .arg(root.join("examples/slurm/bunny.sbatch"))
+    let _one = MPI_JOBS.lock().unwrap_or_else(|e| e.into_inner());
+    let mut cmd = Command::new("bash");
+    cmd.arg(root.join("examples/slurm/bunny.sbatch"))
         .current_dir(root)
         .env_remove("SLURM_JOB_ID")
         .env("BIN", mpi_bin())
@@ -229,9 +261,8 @@ fn the_slurm_example_runs_outside_slurm() {
         .env("MESH", "bunny:500")
         .env("ORDER", "2")
         .env("T_END", "2e-5")
-        .env("MPIRUN_FLAGS", "--allow-run-as-root")
-        .output()
-        .unwrap();
+        .env("MPIRUN_FLAGS", "--allow-run-as-root");
+    let out = watched(cmd, "examples/slurm/bunny.sbatch", Duration::from_secs(300));
     assert!(
         out.status.success(),
         "{}",
@@ -243,4 +274,112 @@ fn the_slurm_example_runs_outside_slurm() {
     assert_eq!(summary["status"], "completed");
     assert_eq!(summary["mpi_ranks"], 2);
     assert_eq!(summary["order"], 2);
+}
+
+/// The rank processes mpirun started (its children named fds-gpu-mpi).
+fn ranks_of(mpirun: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid …: comm may hold spaces, so split after the last ')'.
+        let (Some(open), Some(close)) = (stat.find('('), stat.rfind(')')) else {
+            continue;
+        };
+        let comm = &stat[open + 1..close];
+        let ppid = stat[close + 1..].split_whitespace().nth(1);
+        if comm.starts_with("fds-gpu-mpi") && ppid == Some(&mpirun.to_string()) {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// SIGTERM to every rank, as `scancel` or srun's Ctrl-C deliver it: the ranks other than 0
+/// ignore it and finish the step's solve, rank 0 ends its step, writes its checkpoint, says
+/// "interrupted" and finalizes MPI, and the others leave with it. mpirun runs with
+/// orte_abort_on_non_zero_status = 0, srun's default behaviour: it does not kill the other
+/// ranks when rank 0 exits with 130, so a rank 0 that exits without sending them the
+/// finalize leaves them waiting and the test fails on its deadline (measured: the version
+/// that called exit(130) inside the run command hung here). mpirun then reports 0, so the
+/// status is not asserted. The sequential build resumes the checkpoint to the end.
+#[test]
+fn a_termination_signal_checkpoints_and_ends_every_rank() {
+    let _one = MPI_JOBS.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let mut cmd = mpirun_with(
+        2,
+        &["--mca", "orte_abort_on_non_zero_status", "0"],
+        &[
+            "--scenario",
+            "perturbed-sphere",
+            "--mesh",
+            "perturbed-sphere:2",
+            "--steps",
+            "100000",
+            "--checkpoint-every",
+            "5",
+            "--no-vtu",
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = dir.join("diagnostics.csv");
+    let start = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 12 {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no progress in 120 s"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let ranks = ranks_of(child.id());
+    assert_eq!(ranks.len(), 2, "two rank processes under mpirun: {ranks:?}");
+    for pid in &ranks {
+        let st = Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+    let waited = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if waited.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            for pid in &ranks {
+                let _ = Command::new("kill")
+                    .args(["-KILL", &pid.to_string()])
+                    .status();
+            }
+            panic!("the ranks did not end within 60 s of SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(
+        err.contains("interrupted at step"),
+        "exit {status:?}: {err}"
+    );
+    let out = seq(&["resume", dir.to_str().unwrap(), "--t-end", "0.2", "--quiet"]);
+    assert!(
+        out.status.success(),
+        "the checkpoint resumes: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -8,9 +8,9 @@
 # Outside Slurm the same script runs on one machine with mpirun (NP ranks, default 2),
 # e.g. a short check: T_END=2e-5 MESH=bunny:5k ORDER=2 bash examples/slurm/bunny.sbatch
 #
-# Sizes (estimated in docs/results/mpi.md): at 16 ranks about 4 GB of factors per rank, and
-# rank 0, which also holds the mesh and the assembled matrix, about 16 GB; about 42 s a
-# step. Hence 8 GB per core below (rank 0 shares its node with 7 ranks of 4 GB).
+# Sizes (estimated in docs/results/mpi.md): at 16 ranks about 4 GiB of factors per rank,
+# and rank 0, which also holds the mesh and the assembled matrix, about 16 GiB; about 42 s a
+# step. Hence 8G per core below (rank 0 shares its node with 7 ranks of 4 GiB).
 #SBATCH --job-name=fds-bunny
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=8
@@ -18,6 +18,9 @@
 #SBATCH --mem-per-cpu=8G
 #SBATCH --time=48:00:00
 #SBATCH --output=%x-%j.out
+# SIGTERM 5 minutes before the time limit: rank 0 ends its step (about 42 s) and writes
+# its checkpoint before Slurm's SIGKILL; resume it in the next job.
+#SBATCH --signal=TERM@300
 set -euo pipefail
 
 # Site-specific module names: the MPI the binary was built against and MUMPS's runtime

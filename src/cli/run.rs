@@ -24,6 +24,18 @@ pub fn num(x: f64) -> String {
         .map_or_else(|_| x.to_string(), |r| r.to_string())
 }
 
+/// A run stopped by SIGINT/SIGTERM after writing its checkpoint: exit status 130.
+#[derive(Debug)]
+pub struct Interrupted(pub String);
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
 pub fn run_cmd(a: &RunArgs) -> Result<()> {
     let cfg = a.options()?.resolve()?;
     if !cfg.quiet {
@@ -152,8 +164,9 @@ pub fn execute(mut run: Run) -> Result<()> {
     if s.status == "completed" {
         Ok(())
     } else if s.status.starts_with("interrupted") {
-        eprintln!("{}", s.status);
-        std::process::exit(130);
+        // Returned, not exited here: main finalizes MPI (the other ranks wait for it) and
+        // the solver is dropped first; main maps it to exit status 130.
+        Err(Interrupted(s.status).into())
     } else {
         bail!("{}", s.status)
     }

@@ -24,11 +24,18 @@ fn mpi_bin() -> PathBuf {
         .and_then(|m| m.modified())
         .unwrap_or_else(|_| panic!("{} missing: run `{BUILD}` first", bin.display()));
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let newest = ["src", "csrc", "shaders", "build.rs", "Cargo.toml", "Cargo.lock"]
-        .iter()
-        .map(|p| newest_mtime(&root.join(p)))
-        .max()
-        .unwrap();
+    let newest = [
+        "src",
+        "csrc",
+        "shaders",
+        "build.rs",
+        "Cargo.toml",
+        "Cargo.lock",
+    ]
+    .iter()
+    .map(|p| newest_mtime(&root.join(p)))
+    .max()
+    .unwrap();
     assert!(
         built >= newest,
         "{} is older than the sources: run `{BUILD}` again",

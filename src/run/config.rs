@@ -173,7 +173,8 @@ pub struct RunOptions {
     /// (default 1e-10 T).
     #[arg(long)]
     pub tau_min: Option<f64>,
-    /// Adaptive runs: the largest τ (default T/10).
+    /// Adaptive runs: the largest τ (default: the smaller of T/10 and the stability cap
+    /// c(Re, Be)·h³ measured by `study stability`; an explicit value replaces both).
     #[arg(long)]
     pub tau_max: Option<f64>,
     /// Local remeshing (edge splits, collapses, flips on the curved P_k surface, method §10)
@@ -309,7 +310,7 @@ pub struct RunConfig {
     /// Adaptive runs: smallest τ (0: 1e-10 T).
     #[serde(default)]
     pub tau_min: f64,
-    /// Adaptive runs: largest τ (0: T/10).
+    /// Adaptive runs: largest τ (0: the smaller of T/10 and the stability cap c(Re, Be)·h³).
     #[serde(default)]
     pub tau_max: f64,
     /// Extra frame times.

@@ -71,6 +71,51 @@ pub struct ControllerState {
     /// See `trip_growth`.
     #[serde(default)]
     pub trip_tau: f64,
+    /// The stability cap on τ of this run, [`stability_tau_max`] of S⁰ (0: not set; runs
+    /// from older checkpoints, which then run uncapped as they did).
+    #[serde(default)]
+    pub tau_cap: f64,
+}
+
+/// The largest stable τ/h³ of the semi-implicit step, measured by `fds-gpu study
+/// stability` on perturbed-sphere:1 (k = 2, T = 0.5): rows Re = 0.01, 1, 100; columns
+/// Be = 0.01, 0.1, 1, 10. docs/stability.csv (grid τ/h³ = 0.01 … 3) and, where that grid's
+/// top was stable, docs/stability-extended.csv (grid 3 … 60, Be = 1, 10). ("none", no τ of
+/// the grid stable, is entered as the grid's smallest, 0.01.)
+const STABLE_TAU_OVER_H3: [[f64; 4]; 3] = [
+    [0.3, 1.0, 6.0, 30.0],
+    [0.1, 1.0, 3.0, 10.0],
+    [0.01, 0.03, 0.1, 3.0],
+];
+
+/// The stability cap on an adaptive τ: c(Re, Be) · h³, h the longest edge of S⁰ and c the
+/// measured largest stable τ/h³ at the grid point nearest to (Re, Be) in log scale (method
+/// §10). The local error estimate does not see the instability that sets it: it grows
+/// smoothly over many steps, so the second difference of the state stays at truncation
+/// size. Measured on the bunny (bunny:5k, h = 0.0432, Re = 1, Be = 2): the controller's τ
+/// ≈ 2e−3 (46 h³) at t = 0.045 had ε = 4e−4 < tol, and from there E_kin grew until the run
+/// stalled at t = 0.0715; resumed at t = 0.045 with τ ≤ 3 h³ = 2.4e−4, E_total fell
+/// monotonically past t = 0.088 (docs/results/adaptive.md).
+pub fn stability_tau_max(re: f64, be: f64, h: f64) -> f64 {
+    // The nearest grid point in log scale; halfway between two, the less stable one (the
+    // larger Re, the smaller Be).
+    let nearest = |x: f64, grid: &[f64], prefer_later: bool| {
+        let lx = x.max(f64::MIN_POSITIVE).log10();
+        let mut best = 0;
+        for k in 1..grid.len() {
+            let (d, db) = (
+                (grid[k].log10() - lx).abs(),
+                (grid[best].log10() - lx).abs(),
+            );
+            if d < db - 1e-12 || (prefer_later && d <= db + 1e-12) {
+                best = k;
+            }
+        }
+        best
+    };
+    let i = nearest(re, &[0.01, 1.0, 100.0], true);
+    let j = nearest(be, &[0.01, 0.1, 1.0, 10.0], false);
+    STABLE_TAU_OVER_H3[i][j] * h.powi(3)
 }
 
 /// What to do after an attempted step.
@@ -222,5 +267,24 @@ mod tests {
                 "τ0 = {tau0}: err {err}, τ {tau}"
             );
         }
+    }
+
+    /// The cap is the map's τ/h³ at the nearest grid point times h³: the bunny's (Re = 1,
+    /// Be = 2) takes the (1, 1) entry, 3; Re = 100, Be = 0.1 the smallest measured 0.03;
+    /// Re = 1e4 and Be = 1e−3 fall back to the grid's edge; halfway between two points
+    /// (Re = 0.1, Be = 10^−1.5) the less stable one.
+    #[test]
+    fn the_stability_cap_reads_the_measured_map() {
+        let h: f64 = 0.0432;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b;
+        assert!(close(stability_tau_max(1.0, 2.0, h), 3.0 * h.powi(3)));
+        assert!(close(stability_tau_max(100.0, 0.1, h), 0.03 * h.powi(3)));
+        assert!(close(stability_tau_max(0.05, 0.01, h), 0.3 * h.powi(3)));
+        assert!(close(
+            stability_tau_max(0.1, 10f64.powf(-1.5), h),
+            0.1 * h.powi(3)
+        ));
+        assert!(close(stability_tau_max(1e4, 1e-3, h), 0.01 * h.powi(3)));
+        assert!(close(stability_tau_max(1.0, 0.05, 1.0), 1.0));
     }
 }

@@ -202,6 +202,28 @@ impl Run {
         crate::io::atomic::write_atomic(&config.out.join("config.toml"), text.as_bytes())?;
         let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
         let frames = Frames::new(&config.out, config.vtu);
+        let tau_cap = controller::stability_tau_max(config.re, config.be, surface.mesh_size());
+        let mut notices = notices;
+        if config.adaptive && config.tau_max <= 0.0 {
+            notices.push(format!(
+                "adaptive τ capped at {tau_cap:.3e} = {:.3} h³ (h = {:.4}, the measured stability \
+                 limit at Re = {}, Be = {}; --tau-max overrides)",
+                tau_cap / surface.mesh_size().powi(3),
+                surface.mesh_size(),
+                config.re,
+                config.be
+            ));
+        } else if !config.adaptive && config.tau > tau_cap {
+            notices.push(format!(
+                "τ = {} is above the measured stability limit {tau_cap:.3e} = {:.3} h³ at Re = {}, \
+                 Be = {} (h = {:.4}): expect slow growth of E_kin (docs/method.md §10)",
+                config.tau,
+                tau_cap / surface.mesh_size().powi(3),
+                config.re,
+                config.be,
+                surface.mesh_size()
+            ));
+        }
         let mut run = Self {
             remesh,
             nodes0: surface.nodes.clone(),
@@ -216,7 +238,10 @@ impl Run {
                 q_s_max: diag0.q_s,
                 ..Default::default()
             },
-            control: Default::default(),
+            control: controller::ControllerState {
+                tau_cap,
+                ..Default::default()
+            },
             csv,
             frames,
             config,
@@ -544,7 +569,11 @@ impl Run {
     /// Runs the time loop to the end, or until the guard stops it or an interrupt arrives.
     pub fn execute(&mut self, progress: &mut dyn FnMut(&Progress)) -> Result<Summary, RunError> {
         let mut status = String::from("completed");
-        let ctl = self.config.controller();
+        let mut ctl = self.config.controller();
+        // Adaptive runs without an explicit --tau-max stay below the stability cap.
+        if self.config.tau_max <= 0.0 && self.control.tau_cap > 0.0 {
+            ctl.tau_max = ctl.tau_max.min(self.control.tau_cap);
+        }
         if self.control.tau_next <= 0.0 {
             self.control.tau_next = self.stepper.params.tau;
         }

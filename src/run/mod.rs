@@ -203,7 +203,6 @@ impl Run {
         let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
         let frames = Frames::new(&config.out, config.vtu);
         let tau_cap = controller::stability_tau_max(config.re, config.be, surface.mesh_size());
-        let mut notices = notices;
         if config.adaptive && config.tau_max <= 0.0 {
             notices.push(format!(
                 "adaptive τ capped at {tau_cap:.3e} = {:.3} h³ (h = {:.4}, the measured stability \

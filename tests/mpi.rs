@@ -2,57 +2,58 @@
 //! sequential build's diagnostics to 1e−9 relative, and a bad mesh ends both ranks with one
 //! message and a non-zero exit.
 //!
-//! The MPI binary is built before the tests by the README's test command (`cargo build
-//! --release --features mpi --bin fds-gpu-mpi`): a test cannot run cargo on the target
-//! directory that `cargo test` holds locked. A missing or stale binary fails the test with
-//! that command; it is never skipped.
+//! The tests build the MPI program themselves (`cargo build --release --features mpi --bin
+//! fds-gpu-mpi`, a no-op when it is up to date) in a target directory of its own,
+//! `<target>/mpi`: `cargo test` holds the lock of its own target directory while the tests
+//! run, and the sequential `fds-gpu` beside them must stay what it is. Nothing is skipped:
+//! a failed build fails the tests with cargo's output.
 
 mod common;
 
 use common::Csv;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant, SystemTime};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 
-const BUILD: &str = "cargo build --release --features mpi --bin fds-gpu-mpi";
-
-/// The MPI binary beside the sequential one, checked to be newer than every source file.
+/// The MPI program, built once per test process.
 fn mpi_bin() -> PathBuf {
-    let seq = PathBuf::from(env!("CARGO_BIN_EXE_fds-gpu"));
-    let bin = seq.with_file_name("fds-gpu-mpi");
-    let built = std::fs::metadata(&bin)
-        .and_then(|m| m.modified())
-        .unwrap_or_else(|_| panic!("{} missing: run `{BUILD}` first", bin.display()));
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let newest = [
-        "src",
-        "csrc",
-        "shaders",
-        "build.rs",
-        "Cargo.toml",
-        "Cargo.lock",
-    ]
-    .iter()
-    .map(|p| newest_mtime(&root.join(p)))
-    .max()
-    .unwrap();
-    assert!(
-        built >= newest,
-        "{} is older than the sources: run `{BUILD}` again",
-        bin.display()
-    );
-    bin
-}
-
-fn newest_mtime(p: &Path) -> SystemTime {
-    let m = std::fs::metadata(p).unwrap();
-    let mut t = m.modified().unwrap();
-    if m.is_dir() {
-        for e in std::fs::read_dir(p).unwrap() {
-            t = t.max(newest_mtime(&e.unwrap().path()));
-        }
-    }
-    t
+    static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let seq = PathBuf::from(env!("CARGO_BIN_EXE_fds-gpu"));
+            // <target>/release/fds-gpu → <target>/mpi
+            let target = seq
+                .parent()
+                .and_then(Path::parent)
+                .ok_or("no target directory")?
+                .join("mpi");
+            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+            let out = Command::new(cargo)
+                .args([
+                    "build",
+                    "--release",
+                    "--features",
+                    "mpi",
+                    "--bin",
+                    "fds-gpu-mpi",
+                ])
+                .arg("--target-dir")
+                .arg(&target)
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .map_err(|e| format!("cargo: {e}"))?;
+            if !out.status.success() {
+                return Err(format!(
+                    "building the MPI program failed (apt-get install libmumps-dev openmpi-bin \
+                     libopenmpi-dev; .ci/setup):\n{}",
+                    String::from_utf8_lossy(&out.stderr)
+                ));
+            }
+            Ok(target.join("release").join("fds-gpu-mpi"))
+        })
+        .clone()
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// One mpirun at a time: two jobs of 2 ranks on this 2-core machine would each bind their

@@ -79,13 +79,14 @@ pub struct ControllerState {
 
 /// The largest stable τ/h³ of the semi-implicit step, measured by `fds-gpu study
 /// stability` on perturbed-sphere:1 (k = 2, T = 0.5): rows Re = 0.01, 1, 100; columns
-/// Be = 0.01, 0.1, 1, 10. docs/stability.csv (grid τ/h³ = 0.01 … 3) and, where that grid's
-/// top was stable, docs/stability-extended.csv (grid 3 … 60, Be = 1, 10). ("none", no τ of
-/// the grid stable, is entered as the grid's smallest, 0.01.)
-const STABLE_TAU_OVER_H3: [[f64; 4]; 3] = [
-    [0.3, 1.0, 6.0, 30.0],
-    [0.1, 1.0, 3.0, 10.0],
-    [0.01, 0.03, 0.1, 3.0],
+/// Be = 0.01, 0.1, 1, 2, 10. docs/stability.csv (grid τ/h³ = 0.01 … 3) and, where that
+/// grid's top was stable, docs/stability-extended.csv (grid 3 … 60, Be = 1, 10), and
+/// docs/stability-be2.csv (Be = 2, the scenes' default, grid 0.03 … 20). ("none", no τ of the
+/// grid stable, is entered as the grid's smallest, 0.01.)
+const STABLE_TAU_OVER_H3: [[f64; 5]; 3] = [
+    [0.3, 1.0, 6.0, 10.0, 30.0],
+    [0.1, 1.0, 3.0, 6.0, 10.0],
+    [0.01, 0.03, 0.1, 1.0, 3.0],
 ];
 
 /// The stability cap on an adaptive τ: c(Re, Be) · h³, h the longest edge of S⁰ and c the
@@ -93,9 +94,10 @@ const STABLE_TAU_OVER_H3: [[f64; 4]; 3] = [
 /// §10). The local error estimate does not see the instability that sets it: it grows
 /// smoothly over many steps, so the second difference of the state stays at truncation
 /// size. Measured on the bunny (bunny:5k, h = 0.0432, Re = 1, Be = 2): the controller's τ
-/// ≈ 2e−3 (46 h³) at t = 0.045 had ε = 4e−4 < tol, and from there E_kin grew until the run
-/// stalled at t = 0.0715; resumed at t = 0.045 with τ ≤ 3 h³ = 2.4e−4, E_total fell
-/// monotonically past t = 0.088 (docs/results/adaptive.md).
+/// ≈ 1.9e−3 (23 h³) at t = 0.045 had ε = 4e−4 < tol, and from there E_kin grew until the
+/// run stalled at t = 0.0715; resumed at t = 0.045 with τ ≤ 3 h³ and ≤ 6.2 h³ (the map's
+/// value at Be = 2 is 6), E_total fell at every step to t = 0.13 and 0.12
+/// (docs/results/adaptive.md).
 pub fn stability_tau_max(re: f64, be: f64, h: f64) -> f64 {
     // The nearest grid point in log scale; halfway between two, the less stable one (the
     // larger Re, the smaller Be).
@@ -114,7 +116,7 @@ pub fn stability_tau_max(re: f64, be: f64, h: f64) -> f64 {
         best
     };
     let i = nearest(re, &[0.01, 1.0, 100.0], true);
-    let j = nearest(be, &[0.01, 0.1, 1.0, 10.0], false);
+    let j = nearest(be, &[0.01, 0.1, 1.0, 2.0, 10.0], false);
     STABLE_TAU_OVER_H3[i][j] * h.powi(3)
 }
 
@@ -269,15 +271,16 @@ mod tests {
         }
     }
 
-    /// The cap is the map's τ/h³ at the nearest grid point times h³: the bunny's (Re = 1,
-    /// Be = 2) takes the (1, 1) entry, 3; Re = 100, Be = 0.1 the smallest measured 0.03;
+    /// The cap is the map's τ/h³ at the nearest grid point times h³: the scenes' (Re = 1,
+    /// Be = 2) takes 6; Re = 100, Be = 0.1 the smallest measured 0.03;
     /// Re = 1e4 and Be = 1e−3 fall back to the grid's edge; halfway between two points
     /// (Re = 0.1, Be = 10^−1.5) the less stable one.
     #[test]
     fn the_stability_cap_reads_the_measured_map() {
         let h: f64 = 0.0432;
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b;
-        assert!(close(stability_tau_max(1.0, 2.0, h), 3.0 * h.powi(3)));
+        assert!(close(stability_tau_max(1.0, 2.0, h), 6.0 * h.powi(3)));
+        assert!(close(stability_tau_max(1.0, 1.2, h), 3.0 * h.powi(3)));
         assert!(close(stability_tau_max(100.0, 0.1, h), 0.03 * h.powi(3)));
         assert!(close(stability_tau_max(0.05, 0.01, h), 0.3 * h.powi(3)));
         assert!(close(

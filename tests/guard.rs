@@ -20,7 +20,7 @@ fn run(dir: &Path, args: &[&str]) -> (Option<i32>, serde_json::Value) {
 /// summary.json's keys whose value may be `null` because the Rust field is an `Option`
 /// (not applicable to this run). serde_json writes a NaN or ∞ as `null` too, so a null
 /// anywhere else is a non-finite number that the text search below cannot see.
-const OPTIONAL_SUMMARY_KEYS: [&str; 2] = ["mesh_diffusivity", "killing_residuals"];
+const OPTIONAL_SUMMARY_KEYS: [&str; 3] = ["mesh_diffusivity", "killing_residuals", "mumps_factors"];
 
 /// Paths of the `null` values in a JSON document.
 fn nulls(v: &serde_json::Value, at: &str, out: &mut Vec<String>) {

@@ -99,6 +99,7 @@ fn main() {
         })
         .collect();
     let params = KernelParams {
+        bdf2: None,
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -177,7 +178,7 @@ fn main() {
                         b.iter_custom(|iters| {
                             let t0 = Instant::now();
                             for _ in 0..iters {
-                                gpu.assemble(&s.nodes, &u, &v, params)
+                                gpu.assemble(&s.nodes, &u, &v, None, params)
                                     .expect("GPU assemble");
                             }
                             let dt = t0.elapsed();

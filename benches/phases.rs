@@ -55,6 +55,7 @@ fn main() {
                     ..Default::default()
                 };
                 let params = StepParams {
+                    time_scheme: Default::default(),
                     tau: 1e-3,
                     re: 1.0,
                     be: 2.0,

@@ -34,6 +34,7 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let params = StepParams {
+        time_scheme: Default::default(),
         tau,
         re: 1.0,
         be: 2.0,

@@ -32,8 +32,14 @@ struct StepParams {
     bend: REAL,
     // 1/D of the rate form of BGN (0: the paper's (K))
     mesh_drag: REAL,
+    // BDF2 (method §11): α₀ (1 for the Euler step), α₂, the step ratio ω
+    alpha0: REAL,
+    alpha2: REAL,
+    omega: REAL,
     // nonzero: assemble the convection term (G(u) v^n, φ)
     convection: u32,
+    // nonzero: the BDF2 step's history terms (u*, Y^n in the loads)
+    bdf2: u32,
 }
 
 // Mirrors `fds_gpu::gpu::layout::ChunkInfo`: the elements one dispatch covers.

@@ -54,12 +54,14 @@ fn node_pair(el: u32, a: u32, b: u32) {
         let nu = geo3(rec + GEO_NORMAL);
         let beta = geometry[rec + GEO_BETA];
         let m = pa * phib;
+        // α₀ m: the BDF2 mass (α₀ = 1 for the Euler step, where 1·m is m exactly).
+        let am = params.alpha0 * m;
         let s = dot3(ga, gb) * da;
         var conv: REAL = 0.0;
         if params.convection != 0u {
             conv = pa * geometry[rec + GEO_GRAD_V + b];
         }
-        let diag = m + tau * conv;
+        let diag = am + tau * conv;
         // visc (P_ij s + (∇φ_b)_i (∇φ_a)_j da) + δ_ij (m + τ conv), P_ij = δ_ij − ν_i ν_j.
         uu0 += visc * ((vec3<REAL>(1.0, 0.0, 0.0) - nu.x * nu) * s + gb.x * ga * da)
             + vec3<REAL>(diag, 0.0, 0.0);
@@ -70,12 +72,12 @@ fn node_pair(el: u32, a: u32, b: u32) {
         // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
         uh -= bend * (nu * s - pa * bgb - beta * m * nu);
         let mnu = m * nu;
-        // (N): (Y·ν, h) − τ(u·ν, h).
+        // (N): (α₀ Y·ν, h) − τ(u·ν, h).
         hu -= tau * m * nu;
-        hy += mnu;
-        // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (1/(Dτ)) (Y_i, Z_i), rate form].
+        hy += am * nu;
+        // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (α₀/(Dτ)) (Y_i, Z_i), rate form].
         yh += mnu;
-        yy += s + drag * m;
+        yy += s + drag * am;
     }
     // Each entry at its offset in the layout table (fds_gpu::assembly::layout::PAIR_TABLE).
     let out = el * LOCAL_ENTRIES + (a * NL + b) * PAIR_ENTRIES;
@@ -131,6 +133,7 @@ fn node_loads(el: u32, a: u32) {
     var r: array<REAL, FIELDS>;
     var rl: array<REAL, FIELDS>;
     let tau = params.tau;
+    let drag = params.mesh_drag / tau;
     var degenerate = 0u;
     for (var q = 0u; q < NQ; q++) {
         let rec = (el * NQ + q) * GEO_STRIDE;
@@ -142,12 +145,26 @@ fn node_loads(el: u32, a: u32) {
         let uq = geo3(rec + GEO_U);
         let nu = geo3(rec + GEO_NORMAL);
         let ga = geo3(rec + GEO_GRADS + 3u * a);
+        // The normal velocity the rate form follows: u^n, or u* for BDF2.
+        var un = dot3(uq, nu);
+        if params.bdf2 != 0u {
+            un = dot3(geo3(rec + GEO_U_STAR), nu);
+        }
         for (var i = 0u; i < 3u; i++) {
             r[FIELD_U + i] += pa * uq[i];
             rl[FIELD_U + i] -= tau * pa * nu[i];
             // (K) right-hand side −(∇_S X^n_i, ∇_S Z_i) = −(∇_S φ_a)_i on the discrete surface.
             // Rate form of BGN: + (1/D) ((u^n·ν) ν_i, Z_i).
-            r[FIELD_Y + i] += params.mesh_drag * pa * dot3(uq, nu) * nu[i] - ga[i] * da;
+            r[FIELD_Y + i] += params.mesh_drag * pa * un * nu[i] - ga[i] * da;
+        }
+        if params.bdf2 != 0u {
+            // (N): + α₂ (Y^n·ν, h); (K) on S*: + ω (∇_S Y^n_i, ∇_S Z_i) + (α₂/(Dτ)) (Y^n_i, Z_i).
+            let yq = geo3(rec + GEO_Y);
+            r[FIELD_H] += params.alpha2 * pa * dot3(yq, nu);
+            for (var i = 0u; i < 3u; i++) {
+                let gyi = geo3(rec + GEO_GRAD_Y + 3u * i);
+                r[FIELD_Y + i] += params.omega * dot3(gyi, ga) * da + drag * params.alpha2 * pa * yq[i];
+            }
         }
     }
     let out = el * LOCAL_DOFS + FIELDS * a;

@@ -17,6 +17,9 @@
 @group(0) @binding(4) var<storage, read> relative_velocity: array<REAL>;
 @group(0) @binding(5) var<storage, read> tables: array<REAL>;
 @group(0) @binding(6) var<storage, read_write> geometry: array<REAL>;
+// BDF2 history at the P_k nodes, 6 per node: u* = (1+ω)u^n − ωu^{n−1}, then Y^n (zeros for
+// the Euler step, which does not read them)
+@group(0) @binding(7) var<storage, read> history: array<REAL>;
 
 fn node3(buf_index: u32, which: u32) -> vec3<REAL> {
     let i = 3u * buf_index;
@@ -52,6 +55,8 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var d22 = vec3<REAL>(0.0, 0.0, 0.0);
     var uq = vec3<REAL>(0.0, 0.0, 0.0);
     var vq = vec3<REAL>(0.0, 0.0, 0.0);
+    var usq = vec3<REAL>(0.0, 0.0, 0.0);
+    var yq = vec3<REAL>(0.0, 0.0, 0.0);
     for (var j = 0u; j < NL; j++) {
         let g = cells[e * NL + j];
         let xj = node3(g, 0u);
@@ -66,6 +71,8 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         d22 += tables[dh + 2u] * xj;
         uq += phi * node3(g, 1u);
         vq += phi * node3(g, 2u);
+        usq += phi * vec3<REAL>(history[6u * g], history[6u * g + 1u], history[6u * g + 2u]);
+        yq += phi * vec3<REAL>(history[6u * g + 3u], history[6u * g + 4u], history[6u * g + 5u]);
     }
     let n = cross3(t1, t2);
     let sqrt_g = sqrt(dot3(n, n));
@@ -132,12 +139,22 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     geometry[rec + GEO_BETA] = bf2 - 0.5 * trb * trb;
     store3(rec + GEO_U, uq);
     store3(rec + GEO_V, vq);
+    store3(rec + GEO_U_STAR, usq);
+    store3(rec + GEO_Y, yq);
+    // ∇_S Y^n, row i = Σ_j Y^n_{j,i} ∇_S φ_j, summed in node order as the CPU twin does.
+    var gy0 = vec3<REAL>(0.0, 0.0, 0.0);
+    var gy1 = vec3<REAL>(0.0, 0.0, 0.0);
+    var gy2 = vec3<REAL>(0.0, 0.0, 0.0);
     for (var j = 0u; j < NL; j++) {
         let dg = TAB_GRADS + 2u * (q * NL + j);
         let ga = tables[dg];
         let gb = tables[dg + 1u];
         let gj = ga * tc[0] + gb * tc[1];
         store3(rec + GEO_GRADS + 3u * j, gj);
+        let hy = 6u * cells[e * NL + j] + 3u;
+        gy0 += history[hy] * gj;
+        gy1 += history[hy + 1u] * gj;
+        gy2 += history[hy + 2u] * gj;
         // ∇_S φ_j · v^n (convection)
         geometry[rec + GEO_GRAD_V + j] = dot3(gj, vq);
         // B ∇_S φ_j, row by row as the CPU twin forms it.
@@ -150,4 +167,7 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
             ),
         );
     }
+    store3(rec + GEO_GRAD_Y, gy0);
+    store3(rec + GEO_GRAD_Y + 3u, gy1);
+    store3(rec + GEO_GRAD_Y + 6u, gy2);
 }

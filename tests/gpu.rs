@@ -8,7 +8,7 @@
 mod common;
 
 use fds_gpu::assembly::element_loop::{CpuElementLoop, ElementLoop};
-use fds_gpu::assembly::step::{KernelParams, StepLayout};
+use fds_gpu::assembly::step::{Bdf2Coefficients, KernelParams, StepLayout};
 use fds_gpu::fe::geometry::{ReferenceElement, Vec3};
 use fds_gpu::gpu::layout::{self, geo};
 use fds_gpu::gpu::shaders::{self, ElementSizes, Kernel};
@@ -251,10 +251,44 @@ fn max_element_errors(gpu: &GpuAssembler, cpu: &CpuElementLoop, lm: usize, ld: u
     worst
 }
 
+/// The BDF2 step's history inputs (u*, Y^n) for the comparison: smooth fields unlike u and
+/// v, so every new term (α₀ masses, α₂ (Y^n·ν, h), ω (∇Y^n, ∇Z), the rate form's α₂ load)
+/// contributes.
+fn history_fields(surface: &Surface) -> (Vec<Vec3>, Vec<Vec3>) {
+    let u_star = surface
+        .nodes
+        .iter()
+        .map(|x| [x[1] + 0.2 * x[2], -x[0], 0.4 * x[2] * x[0]])
+        .collect();
+    let y = surface
+        .nodes
+        .iter()
+        .map(|x| [1e-3 * x[1] * x[2], -2e-3 * x[0], 1.5e-3 * x[2].cos()])
+        .collect();
+    (u_star, y)
+}
+
 fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<usize>) {
+    compare_scheme(ctx, name, surface, chunk_limit, false);
+    compare_scheme(ctx, name, surface, chunk_limit, true);
+}
+
+fn compare_scheme(
+    ctx: &GpuContext,
+    name: &str,
+    surface: &Surface,
+    chunk_limit: Option<usize>,
+    bdf2: bool,
+) {
     let re = ReferenceElement::new(surface.order());
     let step = StepLayout::new(&re);
+    let name = format!("{name} {}", if bdf2 { "bdf2" } else { "bdf1" });
+    // A step ratio ω = 1.3 (α₀ ≠ 1.5, α₂ ≠ ½), as the adaptive controller makes them.
+    let coefficients = bdf2.then(|| Bdf2Coefficients::for_ratio(1.3));
+    let (u_star, y) = history_fields(surface);
+    let history = bdf2.then_some((u_star.as_slice(), y.as_slice()));
     let params = KernelParams {
+        bdf2: coefficients,
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -264,7 +298,8 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
     };
     let (u, v) = fields(surface, params.tau);
     let mut cpu = CpuElementLoop::new(&re, &surface.velocity.cells);
-    cpu.evaluate(&surface.nodes, &u, &v, params).unwrap();
+    cpu.evaluate_with_history(&surface.nodes, &u, &v, history, params)
+        .unwrap();
     for precision in precisions(ctx) {
         let mut gpu = GpuAssembler::with_chunk_limit(
             ctx,
@@ -277,7 +312,8 @@ fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<
         .unwrap();
         // Twice: the second call reuses every buffer and must give the same answer.
         for pass in 0..2 {
-            gpu.assemble(&surface.nodes, &u, &v, params).unwrap();
+            gpu.assemble(&surface.nodes, &u, &v, history, params)
+                .unwrap();
             let e = max_element_errors(&gpu, &cpu, step.len(), step.local_dofs());
             let tol = match precision {
                 Precision::F64 => 1e-12,
@@ -341,6 +377,7 @@ fn gpu_reports_degenerate_elements() {
     }
     let zero = vec![[0.0; 3]; s.velocity.n_nodes];
     let params = KernelParams {
+        bdf2: None,
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -349,7 +386,7 @@ fn gpu_reports_degenerate_elements() {
     };
     let precision = precisions(&ctx)[0];
     let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();
-    match gpu.assemble(&s.nodes, &zero, &zero, params) {
+    match gpu.assemble(&s.nodes, &zero, &zero, None, params) {
         Err(GpuError::Degenerate(d)) => {
             assert!(d.element <= 3, "element {}", d.element);
         }
@@ -357,7 +394,7 @@ fn gpu_reports_degenerate_elements() {
     }
     // Wrong input lengths are errors, not panics.
     assert!(matches!(
-        gpu.assemble(&s.nodes[1..], &zero, &zero, params),
+        gpu.assemble(&s.nodes[1..], &zero, &zero, None, params),
         Err(GpuError::InputLength { .. })
     ));
 }
@@ -383,6 +420,7 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
     let Some(ctx) = context() else { return };
     let s = Surface::new("p", icosphere(2), 2, Some(ExactSurface::PerturbedSphere));
     let params = StepParams {
+        time_scheme: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -406,6 +444,7 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
     let mut v = Vec::new();
     relative_velocity(&state.u, &state.y, params.tau, &mut v);
     let kp = KernelParams {
+        bdf2: None,
         tau: params.tau,
         re: params.re,
         be: params.be,
@@ -414,7 +453,7 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
     };
     for precision in precisions(&ctx) {
         let mut gpu = GpuAssembler::for_surface(&ctx, &s, precision).unwrap();
-        gpu.assemble(&s.nodes, &state.u, &v, kp).unwrap();
+        gpu.assemble(&s.nodes, &state.u, &v, None, kp).unwrap();
         let mut values = vec![0.0; stepper.pattern.nnz()];
         stepper.pattern.scatter(gpu.element_matrix(), &mut values);
         let nu = stepper.n_unknowns();
@@ -437,6 +476,61 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
             Precision::F32 => 1e-5,
         };
         assert!(ev <= tol && er <= tol && el <= tol, "{ev:e} {er:e} {el:e}");
+    }
+}
+
+/// Three BDF2 steps of the Stepper (an Euler start, then two BDF2 steps with a step ratio
+/// of 1.5, the rate form and the volume constraint on) with the GPU element loop give the
+/// CPU loop's states: the extrapolated inputs reach the kernels as the CPU twin reads them.
+#[test]
+fn bdf2_steps_on_the_gpu_match_the_cpu() {
+    use fds_gpu::scheme::step::{State, StepParams, Stepper, TimeScheme};
+    let Some(ctx) = context() else { return };
+    let s0 = Surface::new("p", icosphere(2), 2, Some(ExactSurface::PerturbedSphere));
+    let params = StepParams {
+        time_scheme: TimeScheme::Bdf2,
+        tau: 1e-3,
+        re: 1.0,
+        be: 2.0,
+        volume_constraint: true,
+        mesh_diffusivity: Some(10.0),
+    };
+    let n = s0.velocity.n_nodes;
+    let run = |gpu: Option<Precision>| {
+        let mut s = s0.clone();
+        let mut state = State {
+            u: vec![[0.0; 3]; n],
+            y: vec![[0.0; 3]; n],
+            h: vec![-2.0; n],
+            p: vec![0.0; s.pressure.n_nodes],
+            ..Default::default()
+        };
+        let mut stepper = Stepper::new(&s, params).unwrap();
+        if let Some(p) = gpu {
+            stepper.use_element_loop(Box::new(GpuAssembler::for_surface(&ctx, &s, p).unwrap()));
+        }
+        for tau in [1e-3, 1.5e-3, 2.25e-3] {
+            stepper.params.tau = tau;
+            stepper.step(&mut s, &mut state).unwrap();
+        }
+        (s.nodes, state)
+    };
+    let (x_cpu, st_cpu) = run(None);
+    assert_eq!(st_cpu.y_prev.len(), n, "the BDF2 history is kept");
+    for precision in precisions(&ctx) {
+        let (x_gpu, st_gpu) = run(Some(precision));
+        let flat = |v: &[Vec3]| v.iter().flatten().copied().collect::<Vec<f64>>();
+        let ex = rel_frobenius(&flat(&x_gpu), &flat(&x_cpu));
+        let eu = rel_frobenius(&flat(&st_gpu.u), &flat(&st_cpu.u));
+        let eh = rel_frobenius(&st_gpu.h, &st_cpu.h);
+        println!("bdf2 steps {precision}: X {ex:.2e}, u {eu:.2e}, H {eh:.2e}");
+        // f64: the kernels sum in the CPU twin's order, so only the solves' rounding
+        // separates them; f32: the element entries' 1e−7 through three solves.
+        let tol = match precision {
+            Precision::F64 => 1e-10,
+            Precision::F32 => 1e-3,
+        };
+        assert!(ex <= tol && eu <= tol && eh <= tol, "{ex:e} {eu:e} {eh:e}");
     }
 }
 

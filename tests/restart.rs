@@ -196,6 +196,17 @@ fn sigterm_checkpoints_and_says_interrupted() {
 /// checkpoint.
 #[test]
 fn adaptive_resume_is_bit_identical() {
+    adaptive_resume(&[]);
+}
+
+/// The same for an adaptive BDF2 run: Y^{n−1}, u^{n−2} and τ_{n−2} travel in the checkpoint
+/// too (method §11), and the two-step energy law's memory in the run's extrema.
+#[test]
+fn bdf2_adaptive_resume_is_bit_identical() {
+    adaptive_resume(&["--time-scheme", "bdf2"]);
+}
+
+fn adaptive_resume(extra: &[&str]) {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("straight"), tmp.path().join("split"));
     let common = [
@@ -215,10 +226,22 @@ fn adaptive_resume_is_bit_identical() {
         "--quiet",
         "--no-vtu",
     ];
-    let st = bin().args(common).arg("--out").arg(&a).status().unwrap();
+    let st = bin()
+        .args(common)
+        .args(extra)
+        .arg("--out")
+        .arg(&a)
+        .status()
+        .unwrap();
     assert!(st.success());
     let rows_a = Csv::read(&a.join("diagnostics.csv")).rows.len();
-    let mut child = bin().args(common).arg("--out").arg(&b).spawn().unwrap();
+    let mut child = bin()
+        .args(common)
+        .args(extra)
+        .arg("--out")
+        .arg(&b)
+        .spawn()
+        .unwrap();
     let csv = b.join("diagnostics.csv");
     let st = sigterm_after_rows(&mut child, &csv, rows_a / 3, 5);
     assert_eq!(

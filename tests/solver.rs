@@ -329,6 +329,7 @@ fn step_system() -> (Stepper, Surface) {
         ..Default::default()
     };
     let params = StepParams {
+        time_scheme: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -400,6 +401,7 @@ fn steps_with_reuse_follow_steps_with_fresh_factorizations() {
         (s, st)
     };
     let params = StepParams {
+        time_scheme: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,

@@ -246,6 +246,51 @@ fn first_order_in_tau_on_the_perturbed_sphere_with_the_rate_form() {
     }
 }
 
+/// Second order in τ with `--time-scheme bdf2` (method §11) on the same setting: the
+/// neighbour differences of E_H(T), E_kin(T) and the surface at T between τ = 2.5e−4,
+/// 1.25e−4 and 6.25e−5 have EOC ≥ 1.8 (theory 2; measured 1.93, 2.01, 1.89,
+/// docs/results/time-step.md). The first step is an Euler step, whose O(τ²) local error
+/// enters once and keeps the order. The first-order scheme fails this test at any of
+/// these τ (its EOC there is below 1.1), so it can fail.
+#[test]
+fn second_order_in_tau_with_bdf2_on_the_perturbed_sphere() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rows = fds_gpu::study::time_convergence(
+        &fds_gpu::study::TimeStudy {
+            base: RunOptions {
+                mesh_diffusivity: Some(10.0),
+                time_scheme: Some(fds_gpu::scheme::step::TimeScheme::Bdf2),
+                ..Default::default()
+            },
+            ..fds_gpu::study::TimeStudy::new(
+                "perturbed-sphere",
+                "perturbed-sphere:1",
+                2,
+                &[2.5e-4, 1.25e-4, 6.25e-5],
+                0.1,
+            )
+        },
+        dir.path(),
+        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
+    )
+    .expect("study");
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        println!(
+            "bdf2 τ = {} → {}: |ΔE_H| {:.3e}, |ΔE_kin| {:.3e}, Δdistance {:.3e}; EOC {:.3?}",
+            r.tau, r.next_tau, r.diff[0], r.diff[1], r.diff[2], r.eoc_diff
+        );
+    }
+    let last = &rows[1];
+    for c in 0..3 {
+        assert!(
+            last.eoc_diff[c] >= 1.8,
+            "EOC of the neighbour differences {:?} below 1.8",
+            last.eoc_diff
+        );
+    }
+}
+
 /// The first-step kick of the Killing scene is the bending force acting on the
 /// discrete-curvature noise of the interpolated sphere (O(h^{k−1}); with Be → ∞ it is gone),
 /// and `--relax` removes it: after relaxation ‖div_P u‖ in step 1 is at least a factor h

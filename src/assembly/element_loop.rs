@@ -10,7 +10,7 @@
 //! order of the scatter map.
 
 use super::scalar::DegenerateElement;
-use super::step::{step_element, ElementOutput, KernelParams, StepLayout};
+use super::step::{step_element, ElementOutput, History, KernelParams, StepLayout};
 use crate::fe::geometry::{ReferenceElement, Vec3};
 use rayon::prelude::*;
 
@@ -34,6 +34,19 @@ pub trait ElementLoop {
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
+        params: KernelParams,
+    ) -> Result<(), ElementLoopError> {
+        self.evaluate_with_history(nodes, u, v, None, params)
+    }
+
+    /// As [`ElementLoop::evaluate`], with the nodal inputs of the BDF2 step (method §11):
+    /// `history` = (u*, Y^n) at every P_k node, read where `params.bdf2` is set.
+    fn evaluate_with_history(
+        &mut self,
+        nodes: &[Vec3],
+        u: &[Vec3],
+        v: &[Vec3],
+        history: Option<(&[Vec3], &[Vec3])>,
         params: KernelParams,
     ) -> Result<(), ElementLoopError>;
 
@@ -100,11 +113,12 @@ impl CpuElementLoop {
 }
 
 impl ElementLoop for CpuElementLoop {
-    fn evaluate(
+    fn evaluate_with_history(
         &mut self,
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
+        history: Option<(&[Vec3], &[Vec3])>,
         params: KernelParams,
     ) -> Result<(), ElementLoopError> {
         let (lm, ld, nl) = (self.layout.len(), self.layout.local_dofs(), self.layout.nl);
@@ -118,8 +132,8 @@ impl ElementLoop for CpuElementLoop {
             .zip(self.elem_rhs_l.par_chunks_mut(ld))
             .enumerate()
             .map_init(
-                || (Vec::new(), Vec::new(), Vec::new()),
-                |(xs, us, vs), (e, ((m, r), rl))| {
+                || (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+                |(xs, us, vs, ss, ys), (e, ((m, r), rl))| {
                     let cell = &cells[e * nl..(e + 1) * nl];
                     xs.clear();
                     us.clear();
@@ -127,6 +141,18 @@ impl ElementLoop for CpuElementLoop {
                     xs.extend(cell.iter().map(|&g| nodes[g]));
                     us.extend(cell.iter().map(|&g| u[g]));
                     vs.extend(cell.iter().map(|&g| v[g]));
+                    let hist = if let Some((u_star, y)) = history {
+                        ss.clear();
+                        ys.clear();
+                        ss.extend(cell.iter().map(|&g| u_star[g]));
+                        ys.extend(cell.iter().map(|&g| y[g]));
+                        Some(History {
+                            u_star: ss.as_slice(),
+                            y: ys.as_slice(),
+                        })
+                    } else {
+                        None
+                    };
                     step_element(
                         re,
                         layout,
@@ -135,6 +161,7 @@ impl ElementLoop for CpuElementLoop {
                         xs,
                         us,
                         vs,
+                        hist,
                         ElementOutput {
                             matrix: m,
                             rhs: r,

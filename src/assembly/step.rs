@@ -101,6 +101,49 @@ pub struct KernelParams {
     /// relax tangentially towards BGN equilibrium at a rate per unit time. 0 is the paper's
     /// (K) (D = ∞).
     pub mesh_drag: f64,
+    /// The linearly implicit BDF2 step (`--time-scheme bdf2`, method §11); `None` is the
+    /// paper's semi-implicit Euler step.
+    pub bdf2: Option<Bdf2Coefficients>,
+}
+
+/// The variable-step BDF2 coefficients of a step with ratio ω = τ_n/τ_{n−1}: the time
+/// derivative at t_{n+1} is (α₀ y^{n+1} − α₁ y^n + α₂ y^{n−1})/τ_n with α₀ = (1+2ω)/(1+ω),
+/// α₁ = 1+ω, α₂ = ω²/(1+ω) (α₀ − α₁ + α₂ = 0), and the geometry is extrapolated,
+/// S* from X* = X^n + ω Y^n.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bdf2Coefficients {
+    /// α₀, the factor of the new mass terms ((M) and (N), and the rate form's drag).
+    pub alpha0: f64,
+    /// α₂, the factor of Y^n in (N) and in the rate form's load.
+    pub alpha2: f64,
+    /// ω, since X^n = X* − ω Y^n in the right-hand side of (K).
+    pub omega: f64,
+}
+
+impl Bdf2Coefficients {
+    /// The coefficients for the step ratio ω = τ_n/τ_{n−1} > 0.
+    pub fn for_ratio(omega: f64) -> Self {
+        Self {
+            alpha0: (1.0 + 2.0 * omega) / (1.0 + omega),
+            alpha2: omega * omega / (1.0 + omega),
+            omega,
+        }
+    }
+
+    /// α₁ = α₀ + α₂, the factor of the velocity u^n in the load of (M).
+    pub fn alpha1(&self) -> f64 {
+        1.0 + self.omega
+    }
+}
+
+/// The nodal inputs only the BDF2 step reads, element-local: u* = (1+ω)u^n − ωu^{n−1}, the
+/// extrapolated velocity whose normal part the rate form follows, and Y^n.
+#[derive(Clone, Copy, Debug)]
+pub struct History<'a> {
+    /// u* at the element's P_k nodes.
+    pub u_star: &'a [Vec3],
+    /// Y^n at the element's P_k nodes.
+    pub y: &'a [Vec3],
 }
 
 /// Per-element output: matrix entries (layout order), load for λ = 0 and the λ load b_λ.
@@ -116,6 +159,10 @@ pub struct ElementOutput<'a> {
 /// Evaluates the element matrix and loads of method §5 on one curved element.
 ///
 /// `nodes`: X^n at the element's P_k nodes; `u`: u^n there; `v`: v^n = u^n − Y^n/τ there.
+/// For the BDF2 step (method §11, `p.bdf2` set) `nodes` are X*, `u` is the load velocity
+/// α₁u^n − α₂u^{n−1}, `v` is v* and `history` holds u* and Y^n; without `history` a BDF2
+/// step reads u* = u and Y^n = 0.
+#[allow(clippy::too_many_arguments)]
 pub fn step_element(
     re: &ReferenceElement,
     layout: &StepLayout,
@@ -124,6 +171,7 @@ pub fn step_element(
     nodes: &[Vec3],
     u: &[Vec3],
     v: &[Vec3],
+    history: Option<History<'_>>,
     out: ElementOutput<'_>,
 ) -> Result<(), DegenerateElement> {
     let (nl, np) = (layout.nl, layout.np);
@@ -134,6 +182,9 @@ pub fn step_element(
     let visc = tau / p.re; // (2τ/Re)·½
     let bend = tau / p.be;
     let drag = p.mesh_drag / tau;
+    // α₀ = 1 for the Euler step: 1·m is m exactly, so that step is bit for bit the paper's.
+    let a0 = p.bdf2.map_or(1.0, |c| c.alpha0);
+    let bdf2 = p.bdf2.zip(history);
     let pbase = nl * nl * PAIR_ENTRIES;
     let mut bg = vec![[0.0; 3]; nl];
     for (q, ev) in re.evals.iter().enumerate() {
@@ -153,7 +204,24 @@ pub fn step_element(
                 vq[c] += phi[a] * v[a][c];
             }
         }
-        let un = dot(uq, nu);
+        // The normal velocity the rate form follows: u^n, or u* for BDF2.
+        let mut un = dot(uq, nu);
+        // BDF2: Y^n and its surface gradient (row i = ∇_S Y^n_i) at the point.
+        let mut yq = [0.0; 3];
+        let mut gy = [[0.0; 3]; 3];
+        if let Some((_, h)) = bdf2 {
+            let mut us = [0.0; 3];
+            for a in 0..nl {
+                for c in 0..3 {
+                    us[c] += phi[a] * h.u_star[a][c];
+                    yq[c] += phi[a] * h.y[a][c];
+                    for d in 0..3 {
+                        gy[c][d] += h.y[a][c] * g.grads[a][d];
+                    }
+                }
+            }
+            un = dot(us, nu);
+        }
         for b in 0..nl {
             let gb = g.grads[b];
             for i in 0..3 {
@@ -166,6 +234,7 @@ pub fn step_element(
             for b in 0..nl {
                 let gb = g.grads[b];
                 let m = pa * phi[b];
+                let am = a0 * m;
                 let s = dot(ga, gb) * da;
                 let conv = if p.convection { pa * dot(gb, vq) } else { 0.0 };
                 let e =
@@ -174,18 +243,18 @@ pub fn step_element(
                     for j in 0..3 {
                         let mut val = visc * (pr[i][j] * s + gb[i] * ga[j] * da);
                         if i == j {
-                            val += m + tau * conv;
+                            val += am + tau * conv;
                         }
                         e[pair::UU[i][j]] += val;
                     }
                     // −(τ/Be)[(∇_S H, ∇_S(ν·φ)) − (β H ν, φ)], ∇_S(ν·e_i φ_a) = ν_i ∇φ_a − φ_a B e_i.
                     e[pair::UH[i]] -= bend * (nu[i] * s - pa * bg[b][i] - g.beta * m * nu[i]);
-                    // (N): (Y·ν, h) − τ(u·ν, h).
+                    // (N): (α₀ Y·ν, h) − τ(u·ν, h) (α₀ = 1: Euler).
                     e[pair::HU[i]] -= tau * m * nu[i];
-                    e[pair::HY[i]] += m * nu[i];
-                    // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (1/(Dτ)) (Y_i, Z_i)].
+                    e[pair::HY[i]] += am * nu[i];
+                    // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (α₀/(Dτ)) (Y_i, Z_i)].
                     e[pair::YH[i]] += m * nu[i];
-                    e[pair::YY[i]] += s + drag * m;
+                    e[pair::YY[i]] += s + drag * am;
                 }
             }
             for c in 0..np {
@@ -203,6 +272,17 @@ pub fn step_element(
                 // discrete surface, so the load is −(∇_S φ_a)_i.
                 // Rate form: + (1/D) ((u^n·ν) ν_i, Z_i).
                 out.rhs[FIELDS * a + field::Y + i] += p.mesh_drag * pa * un * nu[i] - ga[i] * da;
+            }
+            if let Some((c, _)) = bdf2 {
+                // (N): + α₂ (Y^n·ν, h), the history part of the BDF2 mesh velocity
+                // (α₀ Y − α₂ Y^n)/τ.
+                out.rhs[FIELDS * a + field::H] += c.alpha2 * pa * dot(yq, nu);
+                for i in 0..3 {
+                    // (K) on S*: X^n = X* − ω Y^n, so −(∇_S X^n_i, ∇_S Z_i) gains
+                    // ω (∇_S Y^n_i, ∇_S Z_i); the rate form's drag gains (α₂/(Dτ)) (Y^n_i, Z_i).
+                    out.rhs[FIELDS * a + field::Y + i] +=
+                        c.omega * dot(gy[i], ga) * da + drag * c.alpha2 * pa * yq[i];
+                }
             }
         }
     }

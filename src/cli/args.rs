@@ -125,6 +125,8 @@ pub enum StudyKind {
         /// Horizon.
         #[arg(long, default_value_t = 0.5)]
         t_end: f64,
+        #[command(flatten)]
+        scheme: StudyScheme,
         /// Output directory.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -176,6 +178,11 @@ pub struct WorkPrecisionArgs {
     /// Comma-separated tolerances of the adaptive runs.
     #[arg(long)]
     pub tols: String,
+    /// The time schemes whose fixed and adaptive ladders run in this one study,
+    /// comma-separated (bdf1, bdf2); the reference takes the last. Default: bdf1 (or
+    /// `--time-scheme`'s).
+    #[arg(long, value_delimiter = ',', value_name = "bdf1,bdf2")]
+    pub time_schemes: Vec<fds_gpu::scheme::step::TimeScheme>,
     /// τ of the reference run (fixed).
     #[arg(long)]
     pub reference_tau: f64,
@@ -270,6 +277,19 @@ pub struct StudyScheme {
     /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
     #[arg(long, value_name = "D")]
     pub mesh_diffusivity: Option<f64>,
+    /// The time discretization, bdf1 or bdf2 (as `run --time-scheme`; default bdf1).
+    #[arg(long, value_name = "bdf1|bdf2")]
+    pub time_scheme: Option<fds_gpu::scheme::step::TimeScheme>,
+    /// Local remeshing in every run, on or off (as `run --remesh`; default: on for
+    /// adaptive runs only). Off keeps one triangulation, so that the study measures the
+    /// time error alone.
+    #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
+    pub remesh: Option<bool>,
+    /// Drift correction of area and volume in every run, on or off (as
+    /// `run --hold-invariants`; default: on for adaptive runs only). On for all runs gives
+    /// the fixed-τ ladder and the reference the adaptive runs' model.
+    #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
+    pub hold_invariants: Option<bool>,
 }
 
 impl StudyScheme {
@@ -280,6 +300,9 @@ impl StudyScheme {
             redistribute_free: Some(self.redistribute_free),
             relax: Some(self.relax),
             mesh_diffusivity: self.mesh_diffusivity,
+            time_scheme: self.time_scheme,
+            remesh: self.remesh,
+            hold_invariants: self.hold_invariants,
             ..Default::default()
         }
     }

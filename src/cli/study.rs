@@ -93,6 +93,7 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
             re,
             tau_over_h3,
             t_end,
+            scheme,
             out,
         } => {
             let out = out.unwrap_or_else(|| fds_gpu::study::default_out("stability"));
@@ -102,7 +103,16 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 parse_list("--tau-over-h3", &tau_over_h3)?,
             );
             fds_gpu::study::stability(
-                &scenario, &mesh, order, &bes, &res, &taus, t_end, &out, interrupt,
+                &scenario,
+                &mesh,
+                order,
+                &bes,
+                &res,
+                &taus,
+                t_end,
+                &scheme.options(),
+                &out,
+                interrupt,
             )?;
             print!("{}", std::fs::read_to_string(out.join("stability.csv"))?);
             println!("heat map: {}", out.join("stability.png").display());
@@ -128,6 +138,11 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 .out
                 .clone()
                 .unwrap_or_else(|| fds_gpu::study::default_out("work-precision"));
+            let schemes = if a.time_schemes.is_empty() {
+                vec![a.scheme.time_scheme.unwrap_or_default()]
+            } else {
+                a.time_schemes.clone()
+            };
             let study = fds_gpu::study::WorkPrecision {
                 scenario: &a.scenario,
                 mesh: a.mesh.as_deref(),
@@ -143,6 +158,7 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                     ..a.scheme.options()
                 },
                 reuse: a.reuse,
+                schemes: &schemes,
             };
             fds_gpu::study::work_precision(&study, &out, interrupt)?;
             print!(

@@ -57,6 +57,8 @@ pub struct GpuAssembler {
     nodes: wgpu::Buffer,
     velocity: wgpu::Buffer,
     relative_velocity: wgpu::Buffer,
+    /// BDF2's u* and Y^n, 6 per node (zero and unread for the Euler step).
+    history: wgpu::Buffer,
     params: wgpu::Buffer,
     outputs: [wgpu::Buffer; 4],
     readback: wgpu::Buffer,
@@ -180,6 +182,7 @@ impl GpuAssembler {
         let nodes = storage(&device, "X^n", node_bytes, dst);
         let velocity = storage(&device, "u^n", node_bytes, dst);
         let relative_velocity = storage(&device, "v^n", node_bytes, dst);
+        let history = storage(&device, "u*, Y^n", 2 * node_bytes, dst);
         let params_size = match precision {
             Precision::F64 => std::mem::size_of::<StepParamsF64>(),
             Precision::F32 => std::mem::size_of::<StepParamsF32>(),
@@ -238,6 +241,7 @@ impl GpuAssembler {
                     binding(4, &relative_velocity),
                     binding(5, &tables),
                     binding(6, &geometry_buf),
+                    binding(7, &history),
                 ],
             });
             let (b, n64) = (base as u64, n as u64);
@@ -289,12 +293,13 @@ impl GpuAssembler {
             nodes,
             velocity,
             relative_velocity,
+            history,
             params,
             outputs,
             readback,
             upload_f32: match precision {
                 Precision::F64 => Vec::new(),
-                Precision::F32 => vec![0.0; 3 * n_nodes],
+                Precision::F32 => vec![0.0; 6 * n_nodes],
             },
             elem_mat: vec![0.0; n_elements * lm],
             elem_rhs: vec![0.0; n_elements * ld],
@@ -346,8 +351,33 @@ impl GpuAssembler {
                 for (o, &x) in self.upload_f32.iter_mut().zip(values.iter().flatten()) {
                     *o = x as f32;
                 }
+                self.queue.write_buffer(
+                    buffer,
+                    0,
+                    bytemuck::cast_slice(&self.upload_f32[..3 * values.len()]),
+                );
+            }
+        }
+    }
+
+    /// Uploads BDF2's (u*, Y^n) interleaved, 6 REALs per node.
+    fn upload_history(&mut self, u_star: &[Vec3], y: &[Vec3]) {
+        let joined: Vec<[f64; 6]> = u_star
+            .iter()
+            .zip(y)
+            .map(|(a, b)| [a[0], a[1], a[2], b[0], b[1], b[2]])
+            .collect();
+        match self.precision {
+            Precision::F64 => {
                 self.queue
-                    .write_buffer(buffer, 0, bytemuck::cast_slice(&self.upload_f32));
+                    .write_buffer(&self.history, 0, bytemuck::cast_slice(&joined))
+            }
+            Precision::F32 => {
+                for (o, &x) in self.upload_f32.iter_mut().zip(joined.iter().flatten()) {
+                    *o = x as f32;
+                }
+                self.queue
+                    .write_buffer(&self.history, 0, bytemuck::cast_slice(&self.upload_f32));
             }
         }
     }
@@ -363,6 +393,7 @@ impl GpuAssembler {
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
+        history: Option<(&[Vec3], &[Vec3])>,
         params: KernelParams,
     ) -> Result<(), GpuError> {
         for (what, got) in [("nodes", nodes.len()), ("u", u.len()), ("v", v.len())] {
@@ -374,6 +405,19 @@ impl GpuAssembler {
                 });
             }
         }
+        // The BDF2 terms read the history; without it they are left out, as on the CPU.
+        let bdf2 = params.bdf2.filter(|_| history.is_some());
+        if let (Some((u_star, y)), Some(_)) = (history, bdf2) {
+            for (what, got) in [("u*", u_star.len()), ("Y^n", y.len())] {
+                if got != self.n_nodes {
+                    return Err(GpuError::InputLength {
+                        what,
+                        expected: self.n_nodes,
+                        got,
+                    });
+                }
+            }
+        }
         self.check_sink()?;
         if self.n_elements == 0 {
             return Ok(());
@@ -382,7 +426,14 @@ impl GpuAssembler {
         self.upload(0, nodes);
         self.upload(1, u);
         self.upload(2, v);
+        if let (Some((u_star, y)), Some(_)) = (history, bdf2) {
+            self.upload_history(u_star, y);
+        }
         let convection = u32::from(params.convection);
+        let (alpha0, alpha2, omega) = params
+            .bdf2
+            .map_or((1.0, 0.0, 0.0), |c| (c.alpha0, c.alpha2, c.omega));
+        let bdf2_flag = u32::from(bdf2.is_some());
         // τ/Re and τ/Be in f64 exactly as the CPU twin forms them.
         let (visc, bend) = (params.tau / params.re, params.tau / params.be);
         match self.precision {
@@ -392,8 +443,11 @@ impl GpuAssembler {
                     visc,
                     bend,
                     mesh_drag: params.mesh_drag,
+                    alpha0,
+                    alpha2,
+                    omega,
                     convection,
-                    _pad: 0,
+                    bdf2: bdf2_flag,
                 };
                 self.queue
                     .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));
@@ -404,7 +458,11 @@ impl GpuAssembler {
                     visc: visc as f32,
                     bend: bend as f32,
                     mesh_drag: params.mesh_drag as f32,
+                    alpha0: alpha0 as f32,
+                    alpha2: alpha2 as f32,
+                    omega: omega as f32,
                     convection,
+                    bdf2: bdf2_flag,
                     _pad: [0; 3],
                 };
                 self.queue
@@ -576,18 +634,20 @@ fn lock_slot(
 /// The GPU implementation of the element loop (the CPU one is
 /// `assembly::element_loop::CpuElementLoop`).
 impl crate::assembly::element_loop::ElementLoop for GpuAssembler {
-    fn evaluate(
+    fn evaluate_with_history(
         &mut self,
         nodes: &[Vec3],
         u: &[Vec3],
         v: &[Vec3],
+        history: Option<(&[Vec3], &[Vec3])>,
         params: KernelParams,
     ) -> Result<(), crate::assembly::element_loop::ElementLoopError> {
         use crate::assembly::element_loop::ElementLoopError;
-        self.assemble(nodes, u, v, params).map_err(|e| match e {
-            GpuError::Degenerate(d) => ElementLoopError::Degenerate(d),
-            other => ElementLoopError::Gpu(other.to_string()),
-        })
+        self.assemble(nodes, u, v, history, params)
+            .map_err(|e| match e {
+                GpuError::Degenerate(d) => ElementLoopError::Degenerate(d),
+                other => ElementLoopError::Gpu(other.to_string()),
+            })
     }
 
     fn element_matrix(&self) -> &[f64] {

@@ -44,8 +44,14 @@ pub mod geo {
     pub const U: usize = 36;
     /// v^n at the point (3).
     pub const V: usize = 39;
+    /// u* at the point (3; BDF2, method §11).
+    pub const U_STAR: usize = 42;
+    /// Y^n at the point (3; BDF2).
+    pub const Y: usize = 45;
+    /// ∇_S Y^n, row i = ∇_S Y^n_i (9; BDF2).
+    pub const GRAD_Y: usize = 48;
     /// ∇_S φ_j (3 per node).
-    pub const GRADS: usize = 42;
+    pub const GRADS: usize = 57;
 
     /// B ∇_S φ_j (3 per node), at `bgrads(nl)`.
     pub const fn bgrads(nl: usize) -> usize {
@@ -63,7 +69,7 @@ pub mod geo {
     }
 }
 
-/// Mirrors WGSL `StepParams` with `REAL = f64` (size 40, align 8).
+/// Mirrors WGSL `StepParams` with `REAL = f64` (size 64, align 8).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct StepParamsF64 {
@@ -75,13 +81,19 @@ pub struct StepParamsF64 {
     pub bend: f64,
     /// 1/D of the rate form of BGN (0: the paper's (K)).
     pub mesh_drag: f64,
+    /// BDF2's α₀ (1 for the Euler step).
+    pub alpha0: f64,
+    /// BDF2's α₂.
+    pub alpha2: f64,
+    /// BDF2's step ratio ω.
+    pub omega: f64,
     /// Nonzero: assemble the convection term.
     pub convection: u32,
-    /// WGSL's implicit tail padding to the struct alignment of 8.
-    pub _pad: u32,
+    /// Nonzero: the BDF2 step's history terms (method §11).
+    pub bdf2: u32,
 }
 
-/// Mirrors WGSL `StepParams` with `REAL = f32` (size 20; padded to 32 here so the
+/// Mirrors WGSL `StepParams` with `REAL = f32` (size 36; padded to 48 here so the
 /// uniform buffer is a multiple of 16 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -94,8 +106,16 @@ pub struct StepParamsF32 {
     pub bend: f32,
     /// 1/D of the rate form of BGN (0: the paper's (K)).
     pub mesh_drag: f32,
+    /// BDF2's α₀ (1 for the Euler step).
+    pub alpha0: f32,
+    /// BDF2's α₂.
+    pub alpha2: f32,
+    /// BDF2's step ratio ω.
+    pub omega: f32,
     /// Nonzero: assemble the convection term.
     pub convection: u32,
+    /// Nonzero: the BDF2 step's history terms.
+    pub bdf2: u32,
     /// Padding (not read by the shader).
     pub _pad: [u32; 3],
 }
@@ -183,6 +203,9 @@ pub fn wgsl_constants(s: ElementSizes) -> String {
     c("GEO_BETA", geo::BETA);
     c("GEO_U", geo::U);
     c("GEO_V", geo::V);
+    c("GEO_U_STAR", geo::U_STAR);
+    c("GEO_Y", geo::Y);
+    c("GEO_GRAD_Y", geo::GRAD_Y);
     c("GEO_GRADS", geo::GRADS);
     c("GEO_BGRADS", geo::bgrads(s.nl));
     c("GEO_GRAD_V", geo::grad_v(s.nl));

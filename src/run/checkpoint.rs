@@ -3,7 +3,8 @@
 //!
 //! Layout: b"FDSCKPT1", u64 LE length of the JSON header, the header, then f64 LE arrays
 //! nodes, nodes0, u, y (3 per P_k node), h (1 per P_k node), p (1 per P_{k−1} node), u^{n−1}
-//! (3 per P_k node, when the header's n_u_prev says so).
+//! (3 per P_k node, when the header's n_u_prev says so), then the BDF2 history Y^{n−1} and
+//! u^{n−2} (3 per P_k node each, when n_y_prev and n_u_prev2 say so).
 
 use super::{Extrema, RunConfig};
 use crate::fe::geometry::Vec3;
@@ -80,6 +81,14 @@ struct Header {
     /// Length of u^{n−1} (0: none), stored after p.
     #[serde(default)]
     n_u_prev: usize,
+    /// BDF2 history: τ_{n−2}, and the lengths of Y^{n−1} and u^{n−2} (0: none), stored
+    /// after u^{n−1}.
+    #[serde(default)]
+    prev_tau2: f64,
+    #[serde(default)]
+    n_y_prev: usize,
+    #[serde(default)]
+    n_u_prev2: usize,
     #[serde(default)]
     remesh: Option<crate::mesh::remesh::RemeshParams>,
     #[serde(default)]
@@ -135,6 +144,9 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         wall_seconds: ck.wall_seconds,
         control: ck.control,
         n_u_prev: ck.state.u_prev.len(),
+        prev_tau2: ck.state.prev_tau2,
+        n_y_prev: ck.state.y_prev.len(),
+        n_u_prev2: ck.state.u_prev2.len(),
         remesh: ck.remesh,
         triangles: ck.triangles.clone(),
         targets: ck.targets,
@@ -171,7 +183,13 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
     for v in ck.state.h.iter().chain(&ck.state.p) {
         buf.extend_from_slice(&v.to_le_bytes());
     }
-    for v in &ck.state.u_prev {
+    for v in ck
+        .state
+        .u_prev
+        .iter()
+        .chain(&ck.state.y_prev)
+        .chain(&ck.state.u_prev2)
+    {
         for c in v {
             buf.extend_from_slice(&c.to_le_bytes());
         }
@@ -204,6 +222,8 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         .checked_mul(13)
         .and_then(|x| x.checked_add(h.n_pressure))
         .and_then(|x| x.checked_add(h.n_u_prev.checked_mul(3)?))
+        .and_then(|x| x.checked_add(h.n_y_prev.checked_mul(3)?))
+        .and_then(|x| x.checked_add(h.n_u_prev2.checked_mul(3)?))
         .and_then(|x| x.checked_mul(8))
         .ok_or_else(|| bad("sizes overflow"))?;
     if bytes.len() - hend != need {
@@ -237,6 +257,8 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
         .map(|_| vals.next().unwrap_or(f64::NAN))
         .collect();
     let u_prev = vec3(&mut vals, h.n_u_prev);
+    let y_prev = vec3(&mut vals, h.n_y_prev);
+    let u_prev2 = vec3(&mut vals, h.n_u_prev2);
     let tau = if h.tau > 0.0 { h.tau } else { h.config.tau };
     Ok(Checkpoint {
         config: h.config,
@@ -250,6 +272,9 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
             lambda: h.lambda,
             prev_tau: h.prev_tau,
             u_prev,
+            prev_tau2: h.prev_tau2,
+            y_prev,
+            u_prev2,
         },
         nodes,
         nodes0,

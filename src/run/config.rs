@@ -35,7 +35,8 @@ pub enum PrecisionChoice {
 }
 
 /// `on`/`off` (also `true`/`false`) for a CLI switch with a value.
-fn on_off(s: &str) -> Result<bool, String> {
+/// Parses on/off (also true/false, yes/no, 1/0) for the command-line flags.
+pub fn on_off(s: &str) -> Result<bool, String> {
     match s.to_ascii_lowercase().as_str() {
         "on" | "true" | "yes" | "1" => Ok(true),
         "off" | "false" | "no" | "0" => Ok(false),
@@ -194,6 +195,12 @@ pub struct RunOptions {
     /// H, solved on the previous surface (default scheme; method §10 has both measured).
     #[arg(long, value_parser = energy_law, value_name = "surface|scheme")]
     pub energy_law: Option<EnergyLaw>,
+    /// The time discretization: `bdf1`, the paper's semi-implicit Euler step, or `bdf2`,
+    /// its linearly implicit variable-step BDF2 variant (method §11: extrapolated geometry
+    /// and advecting velocity, one linear system per step, second order; the first step is
+    /// an Euler step). Default bdf1.
+    #[arg(long, value_name = "bdf1|bdf2")]
+    pub time_scheme: Option<crate::scheme::step::TimeScheme>,
     /// Times at which a VTU frame is written, comma-separated (adaptive runs end a step on
     /// each); added to the regular frames.
     #[arg(long, value_delimiter = ',')]
@@ -325,6 +332,9 @@ pub struct RunConfig {
     /// The energy the energy law checks.
     #[serde(default)]
     pub energy_law: EnergyLaw,
+    /// The time discretization.
+    #[serde(default)]
+    pub time_scheme: crate::scheme::step::TimeScheme,
     /// Solver backend.
     #[serde(default)]
     pub solver: crate::solve::SolverKind,
@@ -360,6 +370,10 @@ impl RunConfig {
     /// The controller's parameters of an adaptive run (τ_min, τ_max resolved against T).
     pub fn controller(&self) -> super::controller::ControllerParams {
         super::controller::ControllerParams {
+            // The local error is O(τ^{p+1}) for a step of order p. BDF2's growth factor stays
+            // at the default bound 2, below the zero-stability limit 1 + √2 of variable-step
+            // BDF2 (method §11).
+            error_order: f64::from(self.time_scheme.order() + 1),
             tau_min: if self.tau_min > 0.0 {
                 self.tau_min
             } else {
@@ -382,6 +396,7 @@ impl RunConfig {
             be: self.be,
             volume_constraint: self.volume_constraint,
             mesh_diffusivity: self.mesh_diffusivity,
+            time_scheme: self.time_scheme,
         }
     }
 
@@ -534,22 +549,24 @@ impl RunOptions {
             redistribute: self.redistribute.unwrap_or(0),
             redistribute_free: self.redistribute_free.unwrap_or(false),
             relax: self.relax.unwrap_or(0),
-            // Adaptive runs use the rate form (D = 10 unless given): with the paper's (K) the
-            // tangential mesh motion per step does not shrink with τ (method §10).
+            // Adaptive and BDF2 runs use the rate form (the scene's D unless given): with the
+            // paper's (K) the tangential mesh motion per step does not shrink with τ (method
+            // §10), so neither an error estimate in τ nor BDF2's extrapolation of the mesh
+            // motion has a smooth trajectory to work on (measured, method §11).
             mesh_diffusivity: self
                 .mesh_diffusivity
                 .map(|d| positive("mesh-diffusivity", d))
                 .transpose()?
-                .or(self
-                    .adaptive
-                    .unwrap_or(false)
-                    .then_some(d.adaptive_mesh_diffusivity)),
+                .or((self.adaptive.unwrap_or(false)
+                    || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2))
+                .then_some(d.adaptive_mesh_diffusivity)),
             adaptive: self.adaptive.unwrap_or(false),
             remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
             energy_law: self.energy_law.unwrap_or_default(),
+            time_scheme: self.time_scheme.unwrap_or_default(),
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self
                 .tau_min

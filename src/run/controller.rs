@@ -120,6 +120,32 @@ pub fn stability_tau_max(re: f64, be: f64, h: f64) -> f64 {
     STABLE_TAU_OVER_H3[i][j] * h.powi(3)
 }
 
+/// The largest stable τ/h³ of the BDF2 step (method §11), measured at one point only:
+/// perturbed-sphere:2 (h = 0.488), k = 2, Re = 1, Be = 2, rate form D = 10, T = 5: fixed
+/// τ = 5e−3 = 0.043 h³ completes, 1e−2 = 0.086 h³ stops at t = 1.88 with E_total growing
+/// (bdf1 completes both; its map gives 6 there). The extrapolated geometry makes the BDF2
+/// step far less stable than the Euler step. Lacking a map, this one value is taken for
+/// every (Re, Be), times the ratio of the Euler maps' values there to the value at
+/// (Re, Be) = (1, 2): an assumption that the two maps have the same shape.
+pub const BDF2_STABLE_TAU_OVER_H3: f64 = 0.043;
+
+/// [`stability_tau_max`] for the time scheme of the run: the Euler map, or for BDF2 the
+/// same scaled by [`BDF2_STABLE_TAU_OVER_H3`] over the Euler value at (Re, Be) = (1, 2).
+pub fn stability_tau_max_for(
+    scheme: crate::scheme::step::TimeScheme,
+    re: f64,
+    be: f64,
+    h: f64,
+) -> f64 {
+    let euler = stability_tau_max(re, be, h);
+    match scheme {
+        crate::scheme::step::TimeScheme::Bdf1 => euler,
+        crate::scheme::step::TimeScheme::Bdf2 => {
+            euler * BDF2_STABLE_TAU_OVER_H3 / STABLE_TAU_OVER_H3[1][3]
+        }
+    }
+}
+
 /// What to do after an attempted step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Decision {
@@ -289,5 +315,15 @@ mod tests {
         ));
         assert!(close(stability_tau_max(1e4, 1e-3, h), 0.01 * h.powi(3)));
         assert!(close(stability_tau_max(1.0, 0.05, 1.0), 1.0));
+        // BDF2: the measured 0.043 h³ at (Re, Be) = (1, 2), scaled like the Euler map.
+        use crate::scheme::step::TimeScheme;
+        assert!(close(
+            stability_tau_max_for(TimeScheme::Bdf2, 1.0, 2.0, h),
+            BDF2_STABLE_TAU_OVER_H3 * h.powi(3)
+        ));
+        assert!(close(
+            stability_tau_max_for(TimeScheme::Bdf1, 1.0, 2.0, h),
+            stability_tau_max(1.0, 2.0, h)
+        ));
     }
 }

@@ -35,6 +35,17 @@
 //! Without history (the first step, τ_{n−1} unknown) the predictor is y^n (r = 0) with the
 //! factor 1/2, a first-order estimate that errs on the large side; a first step from rest
 //! leaves velocity_rel out (u⁰ = 0 makes it ½ whatever τ is).
+//!
+//! **BDF2** (method §11). The local error of the variable-step BDF2 step is
+//! −L y''' + O(τ⁴), L = τ_n³ (1+ω)² / (6 ω (1+2ω)), ω = τ_n/τ_{n−1} (2τ³/9 at ω = 1). The
+//! quadratic through y^{n−2}, y^{n−1}, y^n extrapolates to t_{n+1} with error P y''',
+//! P = τ_n (τ_n + τ_{n−1}) (τ_n + τ_{n−1} + τ_{n−2}) / 6, so y^{n+1} − y_pred = (P + L) y'''
+//! and (Milne's device)
+//!
+//!   est(y) = L/(P + L) · |y^{n+1} − y_pred|,
+//!
+//! again at no extra solve, with the same components. A BDF2 run's steps before the third
+//! (no y^{n−2} yet) take the first-order estimate above, which errs on the large side.
 
 use crate::fe::geometry::Vec3;
 use crate::scheme::{Diagnostics, State};
@@ -119,6 +130,18 @@ pub fn estimate(
     d_after: &Diagnostics,
     scales: &Scales,
 ) -> Estimate {
+    let n = before.u.len();
+    // A BDF2 run keeps Y^{n−1} (`after.y_prev`); its step from `before` had the history of
+    // two steps if τ_{n−2} and u^{n−2} are there too.
+    if !after.y_prev.is_empty()
+        && before.prev_tau > 0.0
+        && before.prev_tau2 > 0.0
+        && before.u_prev.len() == n
+        && before.u_prev2.len() == n
+        && before.y_prev.len() == n
+    {
+        return estimate_bdf2(before, after, normals, tau, d_before, d_after, scales);
+    }
     let history = before.prev_tau > 0.0;
     let (r, c) = if history {
         (tau / before.prev_tau, tau / (tau + before.prev_tau))
@@ -168,6 +191,69 @@ pub fn estimate(
     }
 }
 
+/// The BDF2 estimate (module doc): Milne's device against the quadratic predictor.
+fn estimate_bdf2(
+    before: &State,
+    after: &State,
+    normals: &[Vec3],
+    tau: f64,
+    d_before: &Diagnostics,
+    d_after: &Diagnostics,
+    scales: &Scales,
+) -> Estimate {
+    let (t, tp, tpp) = (tau, before.prev_tau, before.prev_tau2);
+    let c = bdf2_milne_factor(t, tp, tpp);
+    // Newton form of the quadratic predictor: y^n + τ D₁ + τ (τ + τ_{n−1}) D₂, with
+    // D₁ = (y^n − y^{n−1})/τ_{n−1}, D₂ = (D₁ − (y^{n−1} − y^{n−2})/τ_{n−2})/(τ_{n−1} + τ_{n−2}).
+    let (f1, f2) = (t, t * (t + tp));
+    let dot = |a: Vec3, b: Vec3| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    // X: the increments are Y^{n+1}, Y^n, Y^{n−1}.
+    let shape = c * rms(after
+        .y
+        .iter()
+        .zip(&before.y)
+        .zip(&before.y_prev)
+        .zip(normals)
+        .map(|(((y1, y0), ym), nrm)| {
+            let e: Vec3 = std::array::from_fn(|i| {
+                let d1 = y0[i] / tp;
+                let d2 = (d1 - ym[i] / tpp) / (tp + tpp);
+                y1[i] - f1 * d1 - f2 * d2
+            });
+            dot(e, *nrm)
+        }));
+    let du = c * rms(after
+        .u
+        .iter()
+        .zip(&before.u)
+        .zip(&before.u_prev)
+        .zip(&before.u_prev2)
+        .map(|(((u1, u0), um), umm)| {
+            let e: Vec3 = std::array::from_fn(|i| {
+                let d1 = (u0[i] - um[i]) / tp;
+                let d2 = (d1 - (um[i] - umm[i]) / tpp) / (tp + tpp);
+                u1[i] - u0[i] - f1 * d1 - f2 * d2
+            });
+            crate::fe::geometry::norm(e)
+        }));
+    let scale = rms_norm(&before.u).max(rms_norm(&after.u)) + 1e-2 * scales.u_peak;
+    Estimate {
+        shape: ratio(shape, scales.length),
+        velocity: ratio(tau * du, scales.length),
+        velocity_rel: ratio(du, scale),
+        area: ratio((d_after.area - d_before.area).abs(), scales.area0),
+        volume: ratio((d_after.volume - d_before.volume).abs(), scales.volume0),
+    }
+}
+
+/// L/(P + L) of the BDF2 estimate for steps τ_n, τ_{n−1}, τ_{n−2} (2/11 for equal steps).
+pub fn bdf2_milne_factor(t: f64, tp: f64, tpp: f64) -> f64 {
+    let om = t / tp;
+    let l = t.powi(3) * (1.0 + om).powi(2) / (6.0 * om * (1.0 + 2.0 * om));
+    let p = t * (t + tp) * (t + tp + tpp) / 6.0;
+    l / (p + l)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -210,6 +296,50 @@ mod tests {
             let scale = f(t).abs().max(f(t + tn).abs());
             assert!((e.velocity_rel - want / scale).abs() < 1e-12, "{e:?}");
             assert!((e.velocity - tn * want).abs() < 1e-15, "{e:?}");
+        }
+    }
+
+    /// The BDF2 estimate on a cubic y(t), whose third derivative is 6d: the quadratic
+    /// predictor's error is exactly P·6d for any three step sizes, so the estimate is
+    /// L/(P + L) · P · 6d; and the factor is 2/11 for equal steps (Milne's device for BDF2).
+    #[test]
+    fn bdf2_estimate_on_cubics_with_variable_steps() {
+        assert!((bdf2_milne_factor(0.1, 0.1, 0.1) - 2.0 / 11.0).abs() < 1e-15);
+        let (a, b, c, d) = (0.3, -1.2, 0.7, 2.5);
+        let f = |t: f64| a + b * t + c * t * t + d * t * t * t;
+        for (tpp, tp, tn) in [(1e-2, 1e-2, 1e-2), (2e-2, 1e-2, 2e-2), (1e-2, 4e-2, 1e-2)] {
+            let t = 0.5;
+            let z = |v: f64| vec![[0.0, 0.0, v]];
+            let before = State {
+                u: vec![[f(t), 0.0, 0.0]],
+                u_prev: vec![[f(t - tp), 0.0, 0.0]],
+                u_prev2: vec![[f(t - tp - tpp), 0.0, 0.0]],
+                y: z(f(t) - f(t - tp)),
+                y_prev: z(f(t - tp) - f(t - tp - tpp)),
+                prev_tau: tp,
+                prev_tau2: tpp,
+                ..Default::default()
+            };
+            let after = State {
+                u: vec![[f(t + tn), 0.0, 0.0]],
+                y: z(f(t + tn) - f(t)),
+                y_prev: before.y.clone(),
+                prev_tau: tn,
+                prev_tau2: tp,
+                ..Default::default()
+            };
+            let dg = Diagnostics::default();
+            let scales = Scales {
+                length: 1.0,
+                area0: 1.0,
+                volume0: 1.0,
+                u_peak: 0.0,
+            };
+            let e = estimate(&before, &after, &[[0.0, 0.0, 1.0]], tn, &dg, &dg, &scales);
+            let p = tn * (tn + tp) * (tn + tp + tpp) / 6.0;
+            let want = bdf2_milne_factor(tn, tp, tpp) * p * 6.0 * d;
+            assert!((e.shape - want).abs() < 1e-9 * want, "{e:?} {want}");
+            assert!((e.velocity - tn * want).abs() < 1e-9 * tn * want, "{e:?}");
         }
     }
 

@@ -27,6 +27,7 @@ impl Run {
         if r.lambda_guarded {
             e.lambda_guarded_steps += 1;
         }
+        e.e_total_before_last = e.last_e_total;
         e.last_e_total = d.e_total_law();
         let disp = self
             .surface
@@ -136,8 +137,22 @@ impl Run {
         );
         let est_seconds = t.elapsed().as_secs_f64();
         let mut bound = self.energy_bound(&est, before);
-        let prev = self.extrema.last_e_total;
-        let growth = (d.e_total_law() - prev) / prev.abs().max(f64::MIN_POSITIVE);
+        // BDF2's energy law (method §11): E^{n+1} against max(E^n, E^{n−1}). The two-step
+        // method answers the stiff modes (the mesh-scale curvature relaxing after the start)
+        // with a decaying period-2 ringing that lifts every other step a little (measured on
+        // the Killing scene, rate form, τ = 2.5e−3: +2.6e−5 of E_total in step 3, above the
+        // one-step bound 2.3e−5 and below E_total(1)); a growing envelope is still caught.
+        let bdf2_step = self.config.time_scheme == crate::scheme::step::TimeScheme::Bdf2
+            && !before.u_prev.is_empty();
+        let prev = if bdf2_step && self.extrema.e_total_before_last > 0.0 {
+            self.extrema
+                .last_e_total
+                .max(self.extrema.e_total_before_last)
+        } else {
+            self.extrema.last_e_total
+        };
+        let e_new = d.e_total_law();
+        let growth = (e_new - prev) / prev.abs().max(f64::MIN_POSITIVE);
         // `--energy-law scheme`, a retry after an energy-law rejection: the part of the
         // growth that does not vanish as τ → 0, extrapolated linearly from the two attempts,
         // is the semi-implicit lag (see `energy_bound`), not a time error; the bound takes it
@@ -160,8 +175,7 @@ impl Run {
             self.control.trip_tau = tau;
             return Err(Trip {
                 why: format!(
-                    "E_total grew from {prev:e} to {:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}",
-                    d.e_total_law()
+                    "E_total grew from {prev:e} to {e_new:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}"
                 ),
                 energy: Some(growth / bound.max(f64::MIN_POSITIVE)),
             });
@@ -196,7 +210,13 @@ impl Run {
     /// error.
     fn energy_bound(&self, est: &Estimate, before: &State) -> f64 {
         let cap = self.config.max_energy_growth;
-        if before.step == 0 && self.config.mesh_diffusivity.is_none() {
+        // BDF2's first BDF2 step extrapolates the Euler start step, whose response to the
+        // discrete-curvature noise of S⁰ (method §9) does not shrink with τ: it gets the cap
+        // alone too (measured on perturbed-sphere:2, τ = 3.125e−5: +3.4e−5 of E_total in
+        // step 2 against a bound of 3.0e−5; later steps are bounded as usual, method §11).
+        let bdf2_start =
+            before.step == 1 && self.config.time_scheme == crate::scheme::step::TimeScheme::Bdf2;
+        if (before.step == 0 && self.config.mesh_diffusivity.is_none()) || bdf2_start {
             cap
         } else if self.config.energy_law == EnergyLaw::Surface {
             // The surface's own energy carries no lag: the step's local error alone.

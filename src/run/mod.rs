@@ -169,6 +169,8 @@ impl Run {
         // paper's (K) even with the rate form: reaching BGN equilibrium is their purpose.
         if config.relax > 0 {
             stepper.params.mesh_diffusivity = None;
+            // Pseudo-steps are Euler steps: u is reset after each, so there is no history.
+            stepper.params.time_scheme = crate::scheme::step::TimeScheme::Bdf1;
             for _ in 0..config.relax {
                 stepper.step(&mut surface, &mut state)?;
                 // u⁰ at the moved nodes (for the Killing field this keeps div_P u⁰ = 0).
@@ -176,11 +178,11 @@ impl Run {
                 state.y = vec![[0.0; 3]; n];
             }
             stepper.params.mesh_diffusivity = config.mesh_diffusivity;
+            stepper.params.time_scheme = config.time_scheme;
             state.h = bgn_mean_curvature(&surface, &re_el, config.mesh_drag())?;
             state.step = 0;
             state.t = 0.0;
-            state.prev_tau = 0.0;
-            state.u_prev.clear();
+            state.clear_history();
             state.lambda = 0.0;
             state.p.iter_mut().for_each(|p| *p = 0.0);
             notices.push(format!(
@@ -202,7 +204,12 @@ impl Run {
         crate::io::atomic::write_atomic(&config.out.join("config.toml"), text.as_bytes())?;
         let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
         let frames = Frames::new(&config.out, config.vtu);
-        let tau_cap = controller::stability_tau_max(config.re, config.be, surface.mesh_size());
+        let tau_cap = controller::stability_tau_max_for(
+            config.time_scheme,
+            config.re,
+            config.be,
+            surface.mesh_size(),
+        );
         if config.adaptive && config.tau_max <= 0.0 {
             notices.push(format!(
                 "adaptive τ capped at {tau_cap:.3e} = {:.3} h³ (h = {:.4}, the measured stability \
@@ -438,6 +445,8 @@ impl Run {
                 std::mem::take(&mut self.state.y),
                 std::mem::take(&mut self.state.u_prev),
                 std::mem::take(&mut self.nodes0),
+                std::mem::take(&mut self.state.y_prev),
+                std::mem::take(&mut self.state.u_prev2),
             ],
             scalars: vec![std::mem::take(&mut self.state.h)],
             pressure: vec![std::mem::take(&mut self.state.p)],
@@ -450,6 +459,8 @@ impl Run {
         };
         self.state.p = f.pressure.pop().unwrap_or_default();
         self.state.h = f.scalars.pop().unwrap_or_default();
+        self.state.u_prev2 = f.vectors.pop().unwrap_or_default();
+        self.state.y_prev = f.vectors.pop().unwrap_or_default();
         self.nodes0 = f.vectors.pop().unwrap_or_default();
         self.state.u_prev = f.vectors.pop().unwrap_or_default();
         self.state.y = f.vectors.pop().unwrap_or_default();
@@ -495,6 +506,7 @@ impl Run {
         }
         // The energy law continues from the remeshed surface's energy.
         e.last_e_total = self.diag.e_total_law();
+        e.e_total_before_last = 0.0;
         e.q_s_max = e.q_s_max.max(self.diag.q_s);
         e.seconds.remesh += t.elapsed().as_secs_f64();
         Ok(event)

@@ -50,6 +50,9 @@ pub struct Extrema {
     pub seconds: Seconds,
     /// Last E_total (energy guard).
     pub last_e_total: f64,
+    /// E_total one accepted step before the last (BDF2's two-step energy law; 0: none).
+    #[serde(default)]
+    pub e_total_before_last: f64,
     /// Steps rejected by adaptive stepping.
     #[serde(default)]
     pub rejected_steps: usize,

@@ -157,6 +157,7 @@ pub fn bgn_system_with(
     let mut elements = CpuElementLoop::new(re, &surface.velocity.cells);
     let rest = vec![[0.0; 3]; surface.velocity.n_nodes];
     let params = KernelParams {
+        bdf2: None,
         tau: 1.0,
         re: f64::INFINITY,
         be: f64::INFINITY,

@@ -6,7 +6,7 @@ use crate::assembly::element_loop::{
 };
 use crate::assembly::pattern::Pattern;
 use crate::assembly::scalar::DegenerateElement;
-use crate::assembly::step::{field, KernelParams, StepLayout, FIELDS};
+use crate::assembly::step::{field, Bdf2Coefficients, KernelParams, StepLayout, FIELDS};
 use crate::fe::geometry::{ReferenceElement, Vec3};
 use crate::mesh::Surface;
 use crate::solve::{ReuseStats, ReusingSolver, SolveError, SolverConfig};
@@ -15,6 +15,47 @@ use std::time::Instant;
 
 /// Relative threshold ε of the λ guard of method §9: λ = 0 when |Φ_δ| < ε τ |S|.
 pub const LAMBDA_GUARD_EPS: f64 = 1e-3;
+
+/// The time discretization (`--time-scheme`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimeScheme {
+    /// The paper's semi-implicit Euler step (method §5), first order.
+    #[default]
+    Bdf1,
+    /// The linearly implicit variable-step BDF2 variant (method §11), second order; its
+    /// first step is an Euler step.
+    Bdf2,
+}
+
+impl TimeScheme {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeScheme::Bdf1 => "bdf1",
+            TimeScheme::Bdf2 => "bdf2",
+        }
+    }
+
+    /// Its order in τ.
+    pub fn order(self) -> u32 {
+        match self {
+            TimeScheme::Bdf1 => 1,
+            TimeScheme::Bdf2 => 2,
+        }
+    }
+}
+
+impl std::str::FromStr for TimeScheme {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "bdf1" | "euler" => Ok(TimeScheme::Bdf1),
+            "bdf2" => Ok(TimeScheme::Bdf2),
+            _ => Err(format!("expected bdf1 or bdf2, got {s:?}")),
+        }
+    }
+}
 
 /// Physical and numerical parameters of a step.
 #[derive(Clone, Copy, Debug)]
@@ -30,6 +71,8 @@ pub struct StepParams {
     /// D of the rate form of BGN redistribution (`--mesh-diffusivity`); `None` is the
     /// paper's (K), the nodes sent to BGN equilibrium every step.
     pub mesh_diffusivity: Option<f64>,
+    /// The time discretization.
+    pub time_scheme: TimeScheme,
 }
 
 /// The evolving unknowns (X lives in the surface's nodes).
@@ -57,6 +100,27 @@ pub struct State {
     /// error estimate's predictor.
     #[serde(default)]
     pub u_prev: Vec<Vec3>,
+    /// τ_{n−2} (BDF2 runs only; 0 before the second step).
+    #[serde(default)]
+    pub prev_tau2: f64,
+    /// Y^{n−1} (BDF2 runs only; empty before the first step): with Y^n it extrapolates the
+    /// mesh velocity to t_{n+1}.
+    #[serde(default)]
+    pub y_prev: Vec<Vec3>,
+    /// u^{n−2} (BDF2 runs only), for the local error estimate's quadratic predictor.
+    #[serde(default)]
+    pub u_prev2: Vec<Vec3>,
+}
+
+impl State {
+    /// Forgets the step history (before t = 0, after the relaxation pseudo-steps).
+    pub fn clear_history(&mut self) {
+        self.prev_tau = 0.0;
+        self.u_prev.clear();
+        self.prev_tau2 = 0.0;
+        self.y_prev.clear();
+        self.u_prev2.clear();
+    }
 }
 
 /// What one step measured about its own solve.
@@ -147,8 +211,12 @@ pub struct Stepper {
     solver: ReusingSolver,
     /// The element loop: the CPU implementation, or the GPU kernels (`use_element_loop`).
     elements: Box<dyn ElementLoop>,
-    /// v^n = u^n − Y^n/τ at the nodes (reused).
+    /// v^n = u^n − Y^n/τ at the nodes (reused); v* for BDF2.
     v: Vec<Vec3>,
+    /// BDF2 (reused): X*, the load velocity α₁u^n − α₂u^{n−1}, u*.
+    x_star: Vec<Vec3>,
+    u_load: Vec<Vec3>,
+    u_star: Vec<Vec3>,
     /// Matrix values on the pattern (the last assembled A^n).
     pub values: Vec<f64>,
     /// Right-hand sides, column major (r, b_λ).
@@ -188,6 +256,9 @@ impl Stepper {
         Ok(Self {
             elements: Box::new(CpuElementLoop::new(&re, &surface.velocity.cells)),
             v: Vec::new(),
+            x_star: Vec::new(),
+            u_load: Vec::new(),
+            u_star: Vec::new(),
             values: vec![0.0; pattern.nnz()],
             rhs: vec![0.0; 2 * pattern.n],
             re,
@@ -255,22 +326,35 @@ impl Stepper {
             .iter()
             .chain(state.y.iter())
             .any(|v| v[0] != 0.0 || v[1] != 0.0 || v[2] != 0.0);
+        let coefficients = self.bdf2_coefficients(state);
         let kp = KernelParams {
             tau: p.tau,
             re: p.re,
             be: p.be,
             convection,
             mesh_drag: p.mesh_diffusivity.map_or(0.0, f64::recip),
+            bdf2: coefficients,
         };
-        // The mesh velocity is Y^n over the τ of the step that produced it.
-        let tau = if state.prev_tau > 0.0 {
-            state.prev_tau
+        if let Some(c) = coefficients {
+            self.extrapolate(surface, state, c);
+            self.elements.evaluate_with_history(
+                &self.x_star,
+                &self.u_load,
+                &self.v,
+                Some((&self.u_star, &state.y)),
+                kp,
+            )?;
         } else {
-            p.tau
-        };
-        relative_velocity(&state.u, &state.y, tau, &mut self.v);
-        self.elements
-            .evaluate(&surface.nodes, &state.u, &self.v, kp)?;
+            // The mesh velocity is Y^n over the τ of the step that produced it.
+            let tau = if state.prev_tau > 0.0 {
+                state.prev_tau
+            } else {
+                p.tau
+            };
+            relative_velocity(&state.u, &state.y, tau, &mut self.v);
+            self.elements
+                .evaluate(&surface.nodes, &state.u, &self.v, kp)?;
+        }
         let t = Instant::now();
         scatter_all(
             &self.pattern,
@@ -283,6 +367,57 @@ impl Stepper {
         );
         self.last_scatter_s = t.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// The BDF2 coefficients of the step about to be taken from `state`; `None` for an
+    /// Euler step (a bdf1 run, and a bdf2 run's first step, which has no history).
+    pub fn bdf2_coefficients(&self, state: &State) -> Option<Bdf2Coefficients> {
+        (self.params.time_scheme == TimeScheme::Bdf2
+            && state.prev_tau > 0.0
+            && state.u_prev.len() == state.u.len())
+        .then(|| Bdf2Coefficients::for_ratio(self.params.tau / state.prev_tau))
+    }
+
+    /// The extrapolated inputs of the BDF2 step (method §11), ω = τ_n/τ_{n−1}:
+    /// X* = X^n + ω Y^n, u* = u^n + ω (u^n − u^{n−1}), the load α₁u^n − α₂u^{n−1}, and
+    /// v* = u* − W* with W* the mesh velocity at t_{n+1} of the quadratic through X^{n−2},
+    /// X^{n−1}, X^n (of the line through X^{n−1}, X^n after the first step). All are
+    /// second-order approximations at t_{n+1}.
+    fn extrapolate(&mut self, surface: &Surface, state: &State, c: Bdf2Coefficients) {
+        let (om, a1, a2) = (c.omega, c.alpha1(), c.alpha2);
+        let tau = self.params.tau;
+        let tp = state.prev_tau;
+        let tpp = state.prev_tau2;
+        let quadratic = tpp > 0.0 && state.y_prev.len() == state.y.len();
+        let n = state.u.len();
+        self.x_star.clear();
+        self.u_load.clear();
+        self.u_star.clear();
+        self.v.clear();
+        for g in 0..n {
+            let (x, y, u, up) = (surface.nodes[g], state.y[g], state.u[g], state.u_prev[g]);
+            let mut xs = [0.0; 3];
+            let mut ul = [0.0; 3];
+            let mut us = [0.0; 3];
+            let mut v = [0.0; 3];
+            for k in 0..3 {
+                xs[k] = x[k] + om * y[k];
+                ul[k] = a1 * u[k] - a2 * up[k];
+                us[k] = u[k] + om * (u[k] - up[k]);
+                let d1 = y[k] / tp;
+                let w = if quadratic {
+                    let d2 = (d1 - state.y_prev[g][k] / tpp) / (tp + tpp);
+                    d1 + d2 * (2.0 * tau + tp)
+                } else {
+                    d1
+                };
+                v[k] = us[k] - w;
+            }
+            self.x_star.push(xs);
+            self.u_load.push(ul);
+            self.u_star.push(us);
+            self.v.push(v);
+        }
     }
 
     /// Seconds of the last scatter into the CSC values and right-hand sides.
@@ -302,22 +437,56 @@ impl Stepper {
         state: &mut State,
     ) -> Result<StepReport, StepError> {
         let t0 = Instant::now();
+        let coefficients = self.bdf2_coefficients(state);
         self.assemble(surface, state)?;
+        let t_assembly = t0.elapsed().as_secs_f64();
+        // BDF2: the step's integrals are over S* (X*); X^n comes back before the update.
+        let x_n = coefficients.map(|_| std::mem::replace(&mut surface.nodes, self.x_star.clone()));
+        let result = self.solve_and_update(surface, state, coefficients, x_n.as_deref());
+        if let Some(x) = x_n {
+            surface.nodes = x;
+        }
+        let mut report = result?;
+        for (xg, yg) in surface.nodes.iter_mut().zip(&state.y) {
+            for c in 0..3 {
+                xg[c] += yg[c];
+            }
+        }
+        report.seconds[0] += t_assembly;
+        Ok(report)
+    }
+
+    /// Everything of [`Stepper::step`] after the assembly: drift targets, factorization,
+    /// the two solves, λ, the new state (not yet the nodes). `surface` carries the nodes
+    /// the step integrates over (X^n, or X* for BDF2, with X^n in `x_n`).
+    fn solve_and_update(
+        &mut self,
+        surface: &mut Surface,
+        state: &mut State,
+        coefficients: Option<Bdf2Coefficients>,
+        x_n: Option<&[Vec3]>,
+    ) -> Result<StepReport, StepError> {
+        let t0 = Instant::now();
         let mut volume_rate = 0.0;
         if let Some(tg) = self.targets {
-            let (area, volume) = crate::measure::area_volume(surface, &self.re)
-                .ok_or(DegenerateElement { element: 0 })?;
             // Spread over max(τ, τ_{n−1}): the deficit is the last step's drift, and a retry
             // with a much smaller τ must not ask for deficit/τ (measured: with 1/τ, a rejected
             // step of the perturbed sphere at tol 1e−2 retried down to τ = 5e−10 and E_total
             // went to 1e12).
             let t_c = self.params.tau.max(state.prev_tau);
-            let g = (tg.area - area) / (t_c * area);
+            let (g, vr) = match (coefficients, x_n) {
+                (Some(c), Some(xn)) => self.bdf2_drift_rates(surface, state, c, xn, tg, t_c)?,
+                _ => {
+                    let (area, volume) = crate::measure::area_volume(surface, &self.re)
+                        .ok_or(DegenerateElement { element: 0 })?;
+                    ((tg.area - area) / (t_c * area), (tg.volume - volume) / t_c)
+                }
+            };
             let nv = surface.velocity.n_nodes;
             for (j, w) in pressure_integrals(surface, &self.re)?.iter().enumerate() {
                 self.rhs[FIELDS * nv + j] += g * w;
             }
-            volume_rate = (tg.volume - volume) / t_c;
+            volume_rate = vr;
         }
         let t1 = Instant::now();
         // With reuse on, this keeps the last LU unless a refactorization is due.
@@ -357,6 +526,12 @@ impl Stepper {
         report.lambda = lambda;
         report.phi = (dotw(x) - volume_rate).abs();
         let nv = surface.velocity.n_nodes;
+        if self.params.time_scheme == TimeScheme::Bdf2 {
+            // The history one step further back: Y^{n−1}, u^{n−2}, τ_{n−2}.
+            state.y_prev.clone_from(&state.y);
+            state.u_prev2 = std::mem::take(&mut state.u_prev);
+            state.prev_tau2 = state.prev_tau;
+        }
         state.u_prev.clone_from(&state.u);
         for g in 0..nv {
             let b = FIELDS * g;
@@ -371,16 +546,12 @@ impl Stepper {
         let (div, ul1) = divergence_error(surface, &self.re, &state.u)?;
         report.div_error = div;
         report.u_l1 = ul1;
-        for (xg, yg) in surface.nodes.iter_mut().zip(&state.y) {
-            for c in 0..3 {
-                xg[c] += yg[c];
-            }
-        }
         state.lambda = lambda;
         state.step += 1;
         state.t += p.tau;
         state.prev_tau = p.tau;
         let t4 = Instant::now();
+        // The assembly's share is completed by `step` (it ran before t0).
         report.seconds = [
             (t1 - t0).as_secs_f64(),
             (t2 - t1).as_secs_f64(),
@@ -388,6 +559,43 @@ impl Stepper {
             (t4 - t3).as_secs_f64(),
         ];
         Ok(report)
+    }
+}
+
+impl Stepper {
+    /// The drift correction's rates of the BDF2 step (method §11): the BDF2 derivative at
+    /// t_{n+1} of area and volume that lands on the targets, (α₀ (A⁰ − A^n)/τ_c −
+    /// α₂ (A^n − A^{n−1})/τ) over |S*| for (D), and the same for the volume as λ's target of
+    /// ∫ u·ν. A^{n−1}, V^{n−1} are those of X^n − Y^n. Both vanish on the exact flow.
+    fn bdf2_drift_rates(
+        &self,
+        surface: &mut Surface,
+        state: &State,
+        c: Bdf2Coefficients,
+        x_n: &[Vec3],
+        tg: InvariantTargets,
+        t_c: f64,
+    ) -> Result<(f64, f64), StepError> {
+        let (area_star, _) = crate::measure::area_volume(surface, &self.re)
+            .ok_or(DegenerateElement { element: 0 })?;
+        let x_star = std::mem::replace(&mut surface.nodes, x_n.to_vec());
+        let av_n = crate::measure::area_volume(surface, &self.re);
+        for (x, y) in surface.nodes.iter_mut().zip(&state.y) {
+            for k in 0..3 {
+                x[k] -= y[k];
+            }
+        }
+        let av_prev = crate::measure::area_volume(surface, &self.re);
+        surface.nodes = x_star;
+        let ((a_n, v_n), (a_p, v_p)) = av_n.zip(av_prev).ok_or(DegenerateElement { element: 0 })?;
+        let tau = self.params.tau;
+        let rate = |target: f64, now: f64, before: f64| {
+            c.alpha0 * (target - now) / t_c - c.alpha2 * (now - before) / tau
+        };
+        Ok((
+            rate(tg.area, a_n, a_p) / area_star,
+            rate(tg.volume, v_n, v_p),
+        ))
     }
 }
 

@@ -24,7 +24,9 @@ pub struct StabilityCell {
 
 /// Maps, per (Be, Re), the largest τ (from a grid in units of h³) that completes the
 /// horizon `t_end` without tripping the stability guard; writes stability.csv and
-/// stability.png into `out`.
+/// stability.png into `out`. `scheme` carries the scheme options every run shares
+/// (`--time-scheme`, `--mesh-diffusivity`, …).
+#[allow(clippy::too_many_arguments)]
 pub fn stability(
     scenario: &str,
     mesh: &str,
@@ -33,6 +35,7 @@ pub fn stability(
     res: &[f64],
     tau_over_h3: &[f64],
     t_end: f64,
+    scheme: &RunOptions,
     out: &Path,
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<StabilityCell>, RunError> {
@@ -56,7 +59,7 @@ pub fn stability(
                     re: Some(re),
                     be: Some(be),
                     checkpoint_every: Some(steps),
-                    ..Default::default()
+                    ..scheme.clone()
                 };
                 let s = run_any(&dir, opts, interrupt.clone())?;
                 if s.status == "completed" {
@@ -73,8 +76,14 @@ pub fn stability(
             });
         }
     }
+    let ts = scheme.time_scheme.unwrap_or_default().name();
+    let bgn = match (scheme.mesh_diffusivity, scheme.time_scheme) {
+        (Some(d), _) => format!("rate form D = {d}"),
+        (None, Some(crate::scheme::step::TimeScheme::Bdf2)) => "rate form, the scene's D".into(),
+        (None, _) => "(K)".into(),
+    };
     let mut text = format!(
-        "# mesh {mesh}, k = {order}, h = {h}, horizon T = {t_end}\nre,be,max_tau_over_h3,max_tau\n"
+        "# mesh {mesh}, k = {order}, h = {h}, horizon T = {t_end}, {ts}, BGN {bgn}\nre,be,max_tau_over_h3,max_tau\n"
     );
     for c in &cells {
         let f = |v: Option<f64>| v.map_or("none".to_string(), |x| x.to_string());
@@ -90,7 +99,7 @@ pub fn stability(
     let values: Vec<Option<f64>> = cells.iter().map(|c| c.max_tau_over_h3).collect();
     crate::io::plot::heatmap(
         &out.join("stability.png"),
-        &format!("largest stable τ/h³ ({scenario}, {mesh}, k = {order}, T = {t_end})"),
+        &format!("largest stable τ/h³ ({scenario}, {mesh}, k = {order}, T = {t_end}, {ts})"),
         "Be",
         "Re",
         bes,

@@ -5,6 +5,7 @@
 use super::{finished_run, run_state, run_with_state};
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{RunError, RunOptions};
+use crate::scheme::step::TimeScheme;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -29,6 +30,19 @@ pub struct WorkPrecision<'a> {
     pub base: RunOptions,
     /// Reuse finished runs in the output directory.
     pub reuse: bool,
+    /// The time schemes whose ladders run (method names `fixed`, `adaptive` for bdf1 and
+    /// `fixed-bdf2`, `adaptive-bdf2` for bdf2); the reference takes the last one.
+    pub schemes: &'a [TimeScheme],
+}
+
+/// The `method` column of a ladder run.
+fn method_name(adaptive: bool, scheme: TimeScheme) -> &'static str {
+    match (adaptive, scheme) {
+        (false, TimeScheme::Bdf1) => "fixed",
+        (true, TimeScheme::Bdf1) => "adaptive",
+        (false, TimeScheme::Bdf2) => "fixed-bdf2",
+        (true, TimeScheme::Bdf2) => "adaptive-bdf2",
+    }
 }
 
 /// One row of `work_precision.csv`.
@@ -69,11 +83,30 @@ pub fn work_precision(
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<WorkRow>, RunError> {
     let t_end = study.t_end;
-    let opts = |tau: Option<f64>, tol: Option<f64>| {
+    let schemes: &[TimeScheme] = if study.schemes.is_empty() {
+        &[TimeScheme::Bdf1]
+    } else {
+        study.schemes
+    };
+    // Every run of one study must share the BGN form, or they converge to different
+    // limits: BDF2 needs the rate form (method §11), so a study with it names D.
+    if schemes.contains(&TimeScheme::Bdf2) && study.base.mesh_diffusivity.is_none() {
+        return Err(RunError::Config(crate::run::config::ConfigError::Invalid {
+            name: "mesh-diffusivity",
+            value: String::new(),
+            why: "a work-precision study with bdf2 needs --mesh-diffusivity D, so that its \
+                  fixed-τ bdf1 runs, which would otherwise use the paper's (K), share the \
+                  BGN rate form that bdf2 uses"
+                .into(),
+        }));
+    }
+    let reference_scheme = *schemes.last().unwrap_or(&TimeScheme::Bdf1);
+    let opts = |tau: Option<f64>, tol: Option<f64>, scheme: TimeScheme| {
         let mut o = RunOptions {
             scenario: Some(study.scenario.into()),
             mesh: study.mesh.map(str::to_string).or(study.base.mesh.clone()),
             t_end: Some(t_end),
+            time_scheme: Some(scheme),
             ..study.base.clone()
         };
         if let Some(tau) = tau {
@@ -101,7 +134,10 @@ pub fn work_precision(
             _ => run_state(&dir, o, interrupt.clone()),
         }
     };
-    let (rs, reference) = run("reference".into(), opts(Some(study.reference_tau), None))?;
+    let (rs, reference) = run(
+        "reference".into(),
+        opts(Some(study.reference_tau), None, reference_scheme),
+    )?;
     let locator = crate::mesh::distance::SurfaceDistance::new(&reference.surface);
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
     let row = |method: &'static str,
@@ -149,22 +185,29 @@ pub fn work_precision(
         }
         Ok(())
     };
-    for (i, &tau) in study.taus.iter().enumerate() {
-        let steps = (t_end / tau).round().max(1.0);
-        ladder(
-            "fixed",
-            format!("fixed{i}"),
-            t_end / steps,
-            opts(Some(tau), None),
-        )?;
-    }
-    for (i, &tol) in study.tols.iter().enumerate() {
-        ladder(
-            "adaptive",
-            format!("adaptive{i}"),
-            tol,
-            opts(None, Some(tol)),
-        )?;
+    for &scheme in schemes {
+        // bdf1 keeps the directory names of single-scheme studies (so --reuse finds them).
+        let suffix = match scheme {
+            TimeScheme::Bdf1 => "",
+            TimeScheme::Bdf2 => "-bdf2",
+        };
+        for (i, &tau) in study.taus.iter().enumerate() {
+            let steps = (t_end / tau).round().max(1.0);
+            ladder(
+                method_name(false, scheme),
+                format!("fixed{i}{suffix}"),
+                t_end / steps,
+                opts(Some(tau), None, scheme),
+            )?;
+        }
+        for (i, &tol) in study.tols.iter().enumerate() {
+            ladder(
+                method_name(true, scheme),
+                format!("adaptive{i}{suffix}"),
+                tol,
+                opts(None, Some(tol), scheme),
+            )?;
+        }
     }
     write_work_precision(out, study, &rows, &failed)?;
     Ok(rows)
@@ -176,8 +219,9 @@ fn write_work_precision(
     rows: &[WorkRow],
     failed: &[String],
 ) -> Result<(), RunError> {
+    let reference_scheme = study.schemes.last().copied().unwrap_or_default().name();
     let mut text = format!(
-        "# {} mesh {} T = {}; reference: fixed tau = {}; errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
+        "# {} mesh {} T = {}; reference: fixed tau = {} ({reference_scheme}); errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
         study.scenario,
         study.mesh.unwrap_or("(scene default)"),
         study.t_end,
@@ -207,37 +251,27 @@ fn write_work_precision(
             .map(|r| (r.wall_s, f(r)))
             .unzip()
     };
-    let (fx, fy) = pick("fixed", |r| r.err_e_helfrich);
-    let (ax, ay) = pick("adaptive", |r| r.err_e_helfrich);
-    let (fdx, fdy) = pick("fixed", |r| r.err_dist);
-    let (adx, ady) = pick("adaptive", |r| r.err_dist);
+    // One line per method present and per error: E_H(T) and the surface distance.
+    let methods = ["fixed", "adaptive", "fixed-bdf2", "adaptive-bdf2"];
+    let mut data = Vec::new();
+    for m in methods {
+        if rows.iter().any(|r| r.method == m) {
+            let (ex, ey) = pick(m, |r| r.err_e_helfrich);
+            let (dx, dy) = pick(m, |r| r.err_dist);
+            data.push((format!("{m}: rel. error of E_H"), ex, ey));
+            data.push((format!("{m}: surface distance"), dx, dy));
+        }
+    }
+    let series: Vec<Series> = data
+        .iter()
+        .map(|(label, x, y)| Series { label, x, y })
+        .collect();
     loglog_plot(
         &out.join("work_precision.png"),
         &format!("work-precision: {}, T = {}", study.scenario, study.t_end),
         "wall seconds",
         "error at T",
-        &[
-            Series {
-                label: "fixed τ: rel. error of E_H",
-                x: &fx,
-                y: &fy,
-            },
-            Series {
-                label: "adaptive: rel. error of E_H",
-                x: &ax,
-                y: &ay,
-            },
-            Series {
-                label: "fixed τ: surface distance",
-                x: &fdx,
-                y: &fdy,
-            },
-            Series {
-                label: "adaptive: surface distance",
-                x: &adx,
-                y: &ady,
-            },
-        ],
+        &series,
         &[],
     )?;
     Ok(())

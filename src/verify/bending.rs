@@ -56,6 +56,7 @@ pub fn bending_variation(level: usize, k: usize) -> Result<BendingVariation, Cur
     let layout = StepLayout::new(&re);
     let (tau, be) = (1.0, 1.0);
     let params = KernelParams {
+        bdf2: None,
         tau,
         re: 1.0,
         be,

@@ -69,6 +69,7 @@ pub fn stokes_level_with(
     let mut elements = CpuElementLoop::new(&re, &s.velocity.cells);
     let rest = vec![[0.0; 3]; nv];
     let stationary = KernelParams {
+        bdf2: None,
         tau: 1.0,
         re: re_num,
         be: f64::INFINITY,

@@ -196,14 +196,25 @@ fn sigterm_checkpoints_and_says_interrupted() {
 /// checkpoint.
 #[test]
 fn adaptive_resume_is_bit_identical() {
-    adaptive_resume(&[]);
+    adaptive_resume(&["--tau", "0.01", "--t-end", "1", "--tol", "3e-3"]);
 }
 
 /// The same for an adaptive BDF2 run: Y^{n−1}, u^{n−2} and τ_{n−2} travel in the checkpoint
 /// too (method §11), and the two-step energy law's memory in the run's extrema.
 #[test]
 fn bdf2_adaptive_resume_is_bit_identical() {
-    adaptive_resume(&["--time-scheme", "bdf2"]);
+    // From a smaller first τ: the BDF2 cap (0.043 h³ = 0.024 here) leaves less room above.
+    // (Measured: 37 steps, τ from 1e−3 to 1.6e−2, one rejection.)
+    adaptive_resume(&[
+        "--tau",
+        "0.001",
+        "--t-end",
+        "0.3",
+        "--tol",
+        "1e-3",
+        "--time-scheme",
+        "bdf2",
+    ]);
 }
 
 fn adaptive_resume(extra: &[&str]) {
@@ -214,13 +225,7 @@ fn adaptive_resume(extra: &[&str]) {
         "perturbed-sphere",
         "--mesh",
         "perturbed-sphere:1",
-        "--tau",
-        "0.01",
-        "--t-end",
-        "1",
         "--adaptive",
-        "--tol",
-        "3e-3",
         "--mesh-diffusivity",
         "10",
         "--quiet",

@@ -431,6 +431,24 @@ impl Run {
         Ok(())
     }
 
+    /// Appends one rejected attempt to `rejections.log` in the run directory (step, t,
+    /// τ, cause), so that a run's rejections can be read after the fact. A resumed run
+    /// appends; attempts after the last checkpoint of an interrupted run appear again.
+    fn log_rejection(&self, step: usize, t: f64, tau: f64, why: &str) -> Result<(), RunError> {
+        use std::io::Write;
+        let path = self.config.out.join("rejections.log");
+        let line = format!("step {step} t = {t} tau = {tau:e}: {why}\n");
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .and_then(|mut f| f.write_all(line.as_bytes()))
+            .map_err(|e| RunError::OutDir {
+                path: path.display().to_string(),
+                msg: e.to_string(),
+            })
+    }
+
     /// Remeshes the current surface if an element left the size or shape bounds: the
     /// fields (u, Y, u^{n−1}, X⁰, H, p) go with it, the stepper is rebuilt on the new
     /// triangulation (pattern, analysis, element loop), and the diagnostics are re-taken.
@@ -658,6 +676,17 @@ impl Run {
                 }
                 (Err(trip), false) => Err(trip.why.clone()),
             };
+            // Why an attempt is rejected, for the user (rejections.log): the guard's cause,
+            // or the local error estimate.
+            let reject_why = match (&verdict, &decision) {
+                (Err(trip), _) => Some(trip.why.clone()),
+                (Ok((_, c)), Ok(controller::Decision::Reject { .. })) => Some(format!(
+                    "local error estimate ε = {:.3e} above tol = {:e}",
+                    c.est.max(),
+                    self.config.tol
+                )),
+                _ => None,
+            };
             match (verdict, decision) {
                 (Ok((r, checked)), Ok(controller::Decision::Accept { next_tau })) => {
                     self.control.tau_next = next_tau;
@@ -702,6 +731,8 @@ impl Run {
                         next_tau: retry_tau,
                     }),
                 ) => {
+                    let why = reject_why.unwrap_or_default();
+                    self.log_rejection(good_state.step + 1, good_state.t, tau, &why)?;
                     // Back to the last good state, and again with the smaller τ.
                     self.surface.nodes = good_nodes;
                     self.state = good_state;

@@ -210,38 +210,11 @@ fn first_order_in_tau_on_the_killing_scene() {
 /// last, below τ ≈ 3e−5 on this mesh; docs/results/time-step.md).
 #[test]
 fn first_order_in_tau_on_the_perturbed_sphere_with_the_rate_form() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let rows = fds_gpu::study::time_convergence(
-        &fds_gpu::study::TimeStudy {
-            base: RunOptions {
-                mesh_diffusivity: Some(10.0),
-                ..Default::default()
-            },
-            ..fds_gpu::study::TimeStudy::new(
-                "perturbed-sphere",
-                "perturbed-sphere:1",
-                2,
-                &[3.125e-5, 1.5625e-5, 7.8125e-6],
-                0.1,
-            )
-        },
-        dir.path(),
-        std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
-    )
-    .expect("study");
-    assert_eq!(rows.len(), 2);
-    for r in &rows {
-        println!(
-            "τ = {} → {}: |ΔE_H| {:.3e}, |ΔE_kin| {:.3e}, Δdistance {:.3e}; EOC {:.3?}",
-            r.tau, r.next_tau, r.diff[0], r.diff[1], r.diff[2], r.eoc_diff
-        );
-    }
-    let last = &rows[1];
+    let eoc = finest_neighbour_eocs(None, &[3.125e-5, 1.5625e-5, 7.8125e-6]);
     for c in 0..3 {
         assert!(
-            last.eoc_diff[c] >= 0.8,
-            "EOC of the neighbour differences {:?} below 0.8",
-            last.eoc_diff
+            eoc[c] >= 0.8,
+            "EOC of the neighbour differences {eoc:?} below 0.8"
         );
     }
 }
@@ -254,21 +227,33 @@ fn first_order_in_tau_on_the_perturbed_sphere_with_the_rate_form() {
 /// these τ (its EOC there is below 1.1), so it can fail.
 #[test]
 fn second_order_in_tau_with_bdf2_on_the_perturbed_sphere() {
+    let eoc = finest_neighbour_eocs(
+        Some(fds_gpu::scheme::step::TimeScheme::Bdf2),
+        &[2.5e-4, 1.25e-4, 6.25e-5],
+    );
+    for c in 0..3 {
+        assert!(
+            eoc[c] >= 1.8,
+            "EOC of the neighbour differences {eoc:?} below 1.8"
+        );
+    }
+}
+
+/// The EOCs of the finest neighbour pair (E_H(T), E_kin(T), distance) of a time study on
+/// perturbed-sphere:1 (k = 2, T = 0.1, rate form D = 10) with three τ; the rows printed.
+fn finest_neighbour_eocs(
+    time_scheme: Option<fds_gpu::scheme::step::TimeScheme>,
+    taus: &[f64],
+) -> [f64; 3] {
     let dir = tempfile::tempdir().expect("tempdir");
     let rows = fds_gpu::study::time_convergence(
         &fds_gpu::study::TimeStudy {
             base: RunOptions {
                 mesh_diffusivity: Some(10.0),
-                time_scheme: Some(fds_gpu::scheme::step::TimeScheme::Bdf2),
+                time_scheme,
                 ..Default::default()
             },
-            ..fds_gpu::study::TimeStudy::new(
-                "perturbed-sphere",
-                "perturbed-sphere:1",
-                2,
-                &[2.5e-4, 1.25e-4, 6.25e-5],
-                0.1,
-            )
+            ..fds_gpu::study::TimeStudy::new("perturbed-sphere", "perturbed-sphere:1", 2, taus, 0.1)
         },
         dir.path(),
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
@@ -277,18 +262,11 @@ fn second_order_in_tau_with_bdf2_on_the_perturbed_sphere() {
     assert_eq!(rows.len(), 2);
     for r in &rows {
         println!(
-            "bdf2 τ = {} → {}: |ΔE_H| {:.3e}, |ΔE_kin| {:.3e}, Δdistance {:.3e}; EOC {:.3?}",
-            r.tau, r.next_tau, r.diff[0], r.diff[1], r.diff[2], r.eoc_diff
+            "{:?} τ = {} → {}: |ΔE_H| {:.3e}, |ΔE_kin| {:.3e}, Δdistance {:.3e}; EOC {:.3?}",
+            time_scheme, r.tau, r.next_tau, r.diff[0], r.diff[1], r.diff[2], r.eoc_diff
         );
     }
-    let last = &rows[1];
-    for c in 0..3 {
-        assert!(
-            last.eoc_diff[c] >= 1.8,
-            "EOC of the neighbour differences {:?} below 1.8",
-            last.eoc_diff
-        );
-    }
+    rows[1].eoc_diff
 }
 
 /// The first-step kick of the Killing scene is the bending force acting on the

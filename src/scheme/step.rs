@@ -441,10 +441,12 @@ impl Stepper {
         self.assemble(surface, state)?;
         let t_assembly = t0.elapsed().as_secs_f64();
         // BDF2: the step's integrals are over S* (X*); X^n comes back before the update.
-        let x_n = coefficients.map(|_| std::mem::replace(&mut surface.nodes, self.x_star.clone()));
+        // The X* buffer is moved in and back out (no copy), so `extrapolate` reuses it.
+        let x_n = coefficients
+            .map(|_| std::mem::replace(&mut surface.nodes, std::mem::take(&mut self.x_star)));
         let result = self.solve_and_update(surface, state, coefficients, x_n.as_deref());
         if let Some(x) = x_n {
-            surface.nodes = x;
+            self.x_star = std::mem::replace(&mut surface.nodes, x);
         }
         let mut report = result?;
         for (xg, yg) in surface.nodes.iter_mut().zip(&state.y) {

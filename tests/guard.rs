@@ -237,7 +237,8 @@ fn guard_inversion_or_non_finite() {
 /// energy in a burst): an adaptive run started at τ = 1e−3 rejects that step (and any that
 /// raises E_total beyond the bound) and accepts no step whose E_total grows by more than
 /// the bound it records (`e_bound`, relative, plus the guard's 1e−6 floor). The
-/// growth is read before the step's remeshing event, as the guard sees it.
+/// growth is read before the step's remeshing event, as the guard sees it. E_total is the
+/// one the scene's law checks: the bunny's is the surface's own (method §10).
 #[test]
 fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
     let tmp = tempfile::tempdir().unwrap();
@@ -259,7 +260,7 @@ fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
     );
     assert_eq!(code, Some(0), "{}", s["status"]);
     let csv = Csv::read(&dir.join("diagnostics.csv"));
-    let e = csv.col("e_total");
+    let e = law_energy(&csv);
     assert!(e.len() > 3);
     assert_energy_law(&csv, &e, "E_total");
     assert!(
@@ -300,19 +301,31 @@ fn the_surface_energy_law_holds_its_bound() {
     );
     assert_eq!(code, Some(0), "{}", s["status"]);
     let csv = Csv::read(&dir.join("diagnostics.csv"));
+    let ehs = csv.col("e_helfrich_surface");
+    assert!(ehs.len() > 3);
+    for (i, e) in ehs.iter().enumerate() {
+        assert!(e.is_finite(), "row {i}: no e_helfrich_surface");
+    }
+    assert_energy_law(&csv, &law_energy(&csv), "the surface's E_total");
+}
+
+/// The E_total that the run's energy law checks, per row: with E_H of the surface itself
+/// where the run wrote it (`--energy-law surface`), else the scheme's.
+fn law_energy(csv: &Csv) -> Vec<f64> {
     let (e, eh, ehs) = (
         csv.col("e_total"),
         csv.col("e_helfrich"),
         csv.col("e_helfrich_surface"),
     );
-    assert!(e.len() > 3);
-    let law: Vec<f64> = (0..e.len())
+    (0..e.len())
         .map(|i| {
-            assert!(ehs[i].is_finite(), "row {i}: no e_helfrich_surface");
-            e[i] - eh[i] + ehs[i]
+            if ehs[i].is_finite() {
+                e[i] - eh[i] + ehs[i]
+            } else {
+                e[i]
+            }
         })
-        .collect();
-    assert_energy_law(&csv, &law, "the surface's E_total");
+        .collect()
 }
 
 /// No accepted step raises `energy` (one value per row) by more than the bound the row

@@ -38,8 +38,15 @@ use std::collections::{BTreeMap, BTreeSet};
 /// When to split, collapse and flip.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RemeshParams {
-    /// Split edges longer than this.
+    /// Remesh when an edge is longer than this.
     pub l_hi: f64,
+    /// Once an edge is longer than `l_hi`, split every edge longer than this (≤ `l_hi`;
+    /// `None`: `l_hi`). The gap is hysteresis: an edge left at most this long must
+    /// stretch by l_hi/l_split before the next event, so one event takes in a whole
+    /// stretching region instead of one edge per step (bunny:5k: 1,441 events in 3,020
+    /// steps without it, each rebuilding the stepper; docs/results/adaptive.md).
+    #[serde(default)]
+    pub l_split: Option<f64>,
     /// Collapse edges shorter than this.
     pub l_lo: f64,
     /// Flip an edge when a triangle beside it has q_T (longest/shortest edge) above this
@@ -49,7 +56,7 @@ pub struct RemeshParams {
 
 impl RemeshParams {
     /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_lo = min h_T / 2, so the
-    /// remeshed surface keeps q_S ≤ 3 q_S(0). No flips (q_t_max = ∞): a flip re-covers a
+    /// remeshed surface keeps q_S ≤ 3 q_S(0); l_split = l_hi / SPLIT_HYSTERESIS. No flips (q_t_max = ∞): a flip re-covers a
     /// curved region by projection, and the discrete curvature of the new triangles jumps
     /// (bunny:5k, 7 flips at t = 0.026: E_H of the surface +13 %); the flow answers with a
     /// local velocity that a smaller τ makes larger, and every adaptive bunny run with flips
@@ -61,12 +68,20 @@ impl RemeshParams {
         let h_min = h_max / q_s;
         Self {
             l_hi: 1.5 * h_max,
+            l_split: Some(1.5 * h_max / SPLIT_HYSTERESIS),
             l_lo: 0.5 * h_min,
             // f64::MAX, not ∞: the checkpoint header is JSON, where ∞ has no spelling.
             q_t_max: f64::MAX,
         }
     }
 }
+
+/// l_hi / l_split: how far an edge must stretch after an event before it triggers the
+/// next. Its halves (≥ l_split/2 ≈ 0.68 max h_T(0)) stay above l_lo = ½ min h_T(0). Measured
+/// on bunny:5k from t = 0.91 (45 steps): 1.25 cut the events from 17 to 1 but split 707
+/// edges at once (+18 % triangles, +32 % factorization time); 1.1 split 241 (+5 %), again
+/// one event (docs/results/adaptive.md).
+pub const SPLIT_HYSTERESIS: f64 = 1.1;
 
 /// What one remeshing pass did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -591,8 +606,19 @@ pub fn remesh(
         }
     }
     let mut stats = RemeshStats::default();
+    // Split only once some edge passed l_hi, then down to l_split (hysteresis).
+    let l_split = match params.l_split {
+        Some(l)
+            if w.edges()
+                .keys()
+                .any(|&(a, b)| w.edge_len(a, b) > params.l_hi) =>
+        {
+            l.min(params.l_hi)
+        }
+        _ => params.l_hi,
+    };
     for _ in 0..4 {
-        let s = w.split_pass(params.l_hi);
+        let s = w.split_pass(l_split);
         stats.splits += s;
         if s == 0 {
             break;
@@ -752,6 +778,7 @@ mod tests {
             let (h, _, _) = s.edge_stats();
             let p = RemeshParams {
                 l_hi: 0.8 * h,
+                l_split: None,
                 l_lo: 0.0,
                 q_t_max: f64::INFINITY,
             };
@@ -779,6 +806,29 @@ mod tests {
         }
     }
 
+    /// Hysteresis: no event while every edge is at most l_hi, however many exceed l_split;
+    /// once one edge passes l_hi, the event splits as a plain pass at l_split would.
+    #[test]
+    fn splits_wait_for_l_hi_then_go_down_to_l_split() {
+        let (s, _) = crate::mesh::load::load_surface("perturbed-sphere:1", 2).unwrap();
+        let (h, _, _) = s.edge_stats();
+        let with = |l_hi: f64, l_split: Option<f64>| RemeshParams {
+            l_hi,
+            l_split,
+            l_lo: 0.0,
+            q_t_max: f64::INFINITY,
+        };
+        assert!(remesh(&s, &with(1.01 * h, Some(0.8 * h)), &Fields::default()).is_none());
+        let (_, _, hyst) = remesh(&s, &with(0.99 * h, Some(0.8 * h)), &Fields::default())
+            .expect("the longest edge triggers");
+        let (_, _, plain) =
+            remesh(&s, &with(0.8 * h, None), &Fields::default()).expect("edges above 0.8 h");
+        let (_, _, one) =
+            remesh(&s, &with(0.99 * h, None), &Fields::default()).expect("the longest edge");
+        assert_eq!(hyst, plain);
+        assert!(one.splits < hyst.splits, "{one:?} {hyst:?}");
+    }
+
     /// A checkpoint of a remeshed run stores its triangles and nodes; rebuilding the surface
     /// from them numbers the P_k and P_{k−1} nodes as the remesher did, so the stored state
     /// fits (resume of a remeshed run).
@@ -788,6 +838,7 @@ mod tests {
         let (h, q_s, _) = s.edge_stats();
         let p = RemeshParams {
             l_hi: 0.8 * h,
+            l_split: None,
             l_lo: 1.05 * h / q_s,
             q_t_max: 1.5,
         };
@@ -807,6 +858,7 @@ mod tests {
         let (h, q_s, _) = s.edge_stats();
         let p = RemeshParams {
             l_hi: f64::INFINITY,
+            l_split: None,
             l_lo: 1.05 * h / q_s,
             q_t_max: 1.0,
         };
@@ -856,6 +908,7 @@ mod tests {
         assert_eq!(valences(&s).iter().filter(|&&v| v == 3).count(), 1);
         let p = RemeshParams {
             l_hi: f64::INFINITY,
+            l_split: None,
             l_lo: 0.0,
             q_t_max: f64::INFINITY,
         };

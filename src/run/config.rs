@@ -565,7 +565,7 @@ impl RunOptions {
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
-            energy_law: self.energy_law.unwrap_or_default(),
+            energy_law: self.energy_law.unwrap_or(d.energy_law),
             time_scheme: self.time_scheme.unwrap_or_default(),
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self

@@ -41,6 +41,8 @@ pub struct SceneDefaults {
     pub lift: crate::mesh::Lifting,
     /// D of the rate form for adaptive runs without `--mesh-diffusivity` (method §10).
     pub adaptive_mesh_diffusivity: f64,
+    /// The energy law without `--energy-law` (method §10).
+    pub energy_law: crate::run::config::EnergyLaw,
 }
 
 impl Scene {
@@ -78,6 +80,7 @@ impl Scene {
                 volume_constraint: false,
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
+                energy_law: crate::run::config::EnergyLaw::Scheme,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
@@ -89,6 +92,7 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
+                energy_law: crate::run::config::EnergyLaw::Scheme,
             },
             // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
@@ -110,6 +114,12 @@ impl Scene {
                 // docs/results/adaptive.md). D = 100 stops the perturbed sphere at t = 55,
                 // so it is the bunny's alone.
                 adaptive_mesh_diffusivity: 100.0,
+                // The scheme's H carries (K_D)'s drag, of order 1/D of the fast tangential
+                // mesh motion at the ears: from t = 0.91 its E_H rose by 1.3–2.1e−6 per
+                // attempt at any τ and τ stalled at 1e−6; with the surface's own E_H the
+                // same state went on at the cap to T = 1.4, and from t = 0 the surface law
+                // passes the burst without a rejection (measured, docs/results/adaptive.md).
+                energy_law: crate::run::config::EnergyLaw::Surface,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
@@ -121,6 +131,7 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
+                energy_law: crate::run::config::EnergyLaw::Scheme,
             },
         }
     }

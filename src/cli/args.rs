@@ -274,6 +274,9 @@ pub struct StudyScheme {
     /// each run's τ).
     #[arg(long, default_value_t = 0)]
     pub relax: usize,
+    /// τ of the pseudo-steps, the same for every run (default: each run's τ).
+    #[arg(long)]
+    pub relax_tau: Option<f64>,
     /// Rate form of BGN with mesh diffusivity D (as `run --mesh-diffusivity`).
     #[arg(long, value_name = "D")]
     pub mesh_diffusivity: Option<f64>,
@@ -299,6 +302,7 @@ impl StudyScheme {
             redistribute: Some(self.redistribute),
             redistribute_free: Some(self.redistribute_free),
             relax: Some(self.relax),
+            relax_tau: self.relax_tau,
             mesh_diffusivity: self.mesh_diffusivity,
             time_scheme: self.time_scheme,
             remesh: self.remesh,

@@ -154,6 +154,10 @@ pub struct RunOptions {
     /// (default 0).
     #[arg(long)]
     pub relax: Option<usize>,
+    /// τ of the relaxation pseudo-steps (default: the run's τ). A τ-study gives every run
+    /// the same relaxed start this way, instead of one relaxed with its own τ.
+    #[arg(long)]
+    pub relax_tau: Option<f64>,
     /// Rate form of the BGN redistribution: the nodes move with the normal velocity and
     /// relax tangentially towards BGN equilibrium with mesh diffusivity D (length²/time), so
     /// the tangential mesh motion per step is O(τ). Unset: the paper's (K), which sends the
@@ -305,6 +309,9 @@ pub struct RunConfig {
     /// Shape-relaxation pseudo-steps before step 0.
     #[serde(default)]
     pub relax: usize,
+    /// τ of the pseudo-steps (None: the run's τ).
+    #[serde(default)]
+    pub relax_tau: Option<f64>,
     /// Mesh diffusivity D of the rate form of BGN (None: the paper's (K)).
     #[serde(default)]
     pub mesh_diffusivity: Option<f64>,
@@ -549,6 +556,10 @@ impl RunOptions {
             redistribute: self.redistribute.unwrap_or(0),
             redistribute_free: self.redistribute_free.unwrap_or(false),
             relax: self.relax.unwrap_or(0),
+            relax_tau: self
+                .relax_tau
+                .map(|v| positive("relax-tau", v))
+                .transpose()?,
             // Adaptive and BDF2 runs use the rate form (the scene's D unless given): with the
             // paper's (K) the tangential mesh motion per step does not shrink with τ (method
             // §10), so neither an error estimate in τ nor BDF2's extrapolation of the mesh

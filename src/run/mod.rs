@@ -171,6 +171,7 @@ impl Run {
             stepper.params.mesh_diffusivity = None;
             // Pseudo-steps are Euler steps: u is reset after each, so there is no history.
             stepper.params.time_scheme = crate::scheme::step::TimeScheme::Bdf1;
+            stepper.params.tau = config.relax_tau.unwrap_or(config.tau);
             for _ in 0..config.relax {
                 stepper.step(&mut surface, &mut state)?;
                 // u⁰ at the moved nodes (for the Killing field this keeps div_P u⁰ = 0).
@@ -179,6 +180,7 @@ impl Run {
             }
             stepper.params.mesh_diffusivity = config.mesh_diffusivity;
             stepper.params.time_scheme = config.time_scheme;
+            stepper.params.tau = config.tau;
             state.h = bgn_mean_curvature(&surface, &re_el, config.mesh_drag())?;
             state.step = 0;
             state.t = 0.0;

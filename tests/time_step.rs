@@ -302,6 +302,33 @@ fn relaxation_removes_the_killing_first_step_kick() {
     );
 }
 
+/// `--relax-tau`: the pseudo-steps take that τ, not the run's, so two runs with different
+/// τ start from the same relaxed surface, bit for bit (row 0 of diagnostics.csv; the
+/// relaxation moved it, so it differs from the unrelaxed start).
+#[test]
+fn relax_tau_gives_every_run_the_same_start() {
+    let tmp = tempfile::tempdir().unwrap();
+    let row0 = |name: &str, tau: f64, relax: usize| {
+        let dir = tmp.path().join(name);
+        let s = run(
+            &dir,
+            RunOptions {
+                relax: Some(relax),
+                relax_tau: Some(0.01),
+                ..opts("killing", "sphere:1", tau, 1, false)
+            },
+        );
+        assert_eq!(s.status, "completed");
+        let csv = Csv::read(&dir.join("diagnostics.csv"));
+        ["e_helfrich", "area", "volume", "q_s"].map(|c| csv.col(c)[0])
+    };
+    let a = row0("a", 0.01, 3);
+    let b = row0("b", 0.002, 3);
+    let unrelaxed = row0("c", 0.01, 0);
+    assert_eq!(a, b, "the relaxed start depends on the run's τ");
+    assert_ne!(a, unrelaxed, "the pseudo-steps did not move the surface");
+}
+
 /// `study time --reuse` re-evaluates finished runs instead of repeating them: a second pass
 /// over the same directory succeeds (a new run there would be refused, the directory holds
 /// one) with bit-identical errors, and a run of another configuration in the same

@@ -142,8 +142,7 @@ impl Run {
         // with a decaying period-2 ringing that lifts every other step a little (measured on
         // the Killing scene, rate form, τ = 2.5e−3: +2.6e−5 of E_total in step 3, above the
         // one-step bound 2.3e−5 and below E_total(1)); a growing envelope is still caught.
-        let bdf2_step = self.config.time_scheme == crate::scheme::step::TimeScheme::Bdf2
-            && !before.u_prev.is_empty();
+        let bdf2_step = self.stepper.bdf2_coefficients(before).is_some();
         let prev = if bdf2_step && self.extrema.e_total_before_last > 0.0 {
             self.extrema
                 .last_e_total

@@ -460,6 +460,8 @@ impl RunOptions {
         let name = self.scenario.clone().unwrap_or_else(|| "custom".into());
         let scene = Scene::parse(&name).ok_or_else(|| ConfigError::UnknownScene(name.clone()))?;
         let d = scene.defaults();
+        let rate_form_by_default = self.adaptive.unwrap_or(false)
+            || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
         let mesh =
             match (&self.mesh, scene) {
                 (Some(m), _) => m.clone(),
@@ -568,15 +570,20 @@ impl RunOptions {
                 .mesh_diffusivity
                 .map(|d| positive("mesh-diffusivity", d))
                 .transpose()?
-                .or((self.adaptive.unwrap_or(false)
-                    || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2))
-                .then_some(d.adaptive_mesh_diffusivity)),
+                .or(rate_form_by_default.then_some(d.adaptive_mesh_diffusivity)),
             adaptive: self.adaptive.unwrap_or(false),
             remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
-            energy_law: self.energy_law.unwrap_or(d.energy_law),
+            // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
+            energy_law: self.energy_law.unwrap_or(
+                if self.mesh_diffusivity.is_some() || rate_form_by_default {
+                    d.rate_form_energy_law
+                } else {
+                    EnergyLaw::Scheme
+                },
+            ),
             time_scheme: self.time_scheme.unwrap_or_default(),
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self
@@ -625,5 +632,42 @@ impl RunOptions {
             adapter: self.adapter.clone(),
             precision: self.precision.unwrap_or_default(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn law(scenario: &str, adaptive: bool, d: Option<f64>, given: Option<EnergyLaw>) -> EnergyLaw {
+        RunOptions {
+            scenario: Some(scenario.into()),
+            adaptive: Some(adaptive),
+            mesh_diffusivity: d,
+            energy_law: given,
+            ..Default::default()
+        }
+        .resolve()
+        .expect("valid options")
+        .energy_law
+    }
+
+    /// The bunny takes the surface's own energy law where the rate form's drag is in the
+    /// scheme's H (adaptive runs, `--mesh-diffusivity`), and `scheme` with the paper's (K);
+    /// the other scenes keep `scheme`; `--energy-law` always wins (method §10).
+    #[test]
+    fn the_energy_law_follows_the_scene_and_the_form_of_k() {
+        assert_eq!(law("bunny", true, None, None), EnergyLaw::Surface);
+        assert_eq!(law("bunny", false, Some(10.0), None), EnergyLaw::Surface);
+        assert_eq!(law("bunny", false, None, None), EnergyLaw::Scheme);
+        assert_eq!(law("perturbed-sphere", true, None, None), EnergyLaw::Scheme);
+        assert_eq!(
+            law("bunny", true, None, Some(EnergyLaw::Scheme)),
+            EnergyLaw::Scheme
+        );
+        assert_eq!(
+            law("killing", false, None, Some(EnergyLaw::Surface)),
+            EnergyLaw::Surface
+        );
     }
 }

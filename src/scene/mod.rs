@@ -41,8 +41,9 @@ pub struct SceneDefaults {
     pub lift: crate::mesh::Lifting,
     /// D of the rate form for adaptive runs without `--mesh-diffusivity` (method §10).
     pub adaptive_mesh_diffusivity: f64,
-    /// The energy law without `--energy-law` (method §10).
-    pub energy_law: crate::run::config::EnergyLaw,
+    /// The energy law of rate-form runs (adaptive, bdf2 or `--mesh-diffusivity`) without
+    /// `--energy-law` (method §10); runs with the paper's (K) take `scheme`.
+    pub rate_form_energy_law: crate::run::config::EnergyLaw,
 }
 
 impl Scene {
@@ -80,7 +81,7 @@ impl Scene {
                 volume_constraint: false,
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
-                energy_law: crate::run::config::EnergyLaw::Scheme,
+                rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
@@ -92,7 +93,7 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
-                energy_law: crate::run::config::EnergyLaw::Scheme,
+                rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
             },
             // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
@@ -119,7 +120,10 @@ impl Scene {
                 // attempt at any τ and τ stalled at 1e−6; with the surface's own E_H the
                 // same state went on at the cap to T = 1.4, and from t = 0 the surface law
                 // passes the burst without a rejection (measured, docs/results/adaptive.md).
-                energy_law: crate::run::config::EnergyLaw::Surface,
+                // The paper's (K) has no drag, and there the surface law stops the faceted
+                // bunny:500 in step 2 at τ = 1e−5 (+1.6 % against a bound of 0.5 %), which the
+                // scheme law passes: fixed-τ runs of the paper's (K) keep `scheme`.
+                rate_form_energy_law: crate::run::config::EnergyLaw::Surface,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
@@ -131,7 +135,7 @@ impl Scene {
                 volume_constraint: true,
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
-                energy_law: crate::run::config::EnergyLaw::Scheme,
+                rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
             },
         }
     }

@@ -56,8 +56,8 @@ pub struct RemeshParams {
 
 impl RemeshParams {
     /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_lo = min h_T / 2, so the
-    /// remeshed surface keeps q_S ≤ 3 q_S(0); l_split = l_hi / SPLIT_HYSTERESIS. No flips (q_t_max = ∞): a flip re-covers a
-    /// curved region by projection, and the discrete curvature of the new triangles jumps
+    /// remeshed surface keeps q_S ≤ 3 q_S(0); l_split = l_hi / SPLIT_HYSTERESIS. No flips
+    /// (q_t_max = ∞): a flip re-covers a curved region by projection, and the discrete curvature of the new triangles jumps
     /// (bunny:5k, 7 flips at t = 0.026: E_H of the surface +13 %); the flow answers with a
     /// local velocity that a smaller τ makes larger, and every adaptive bunny run with flips
     /// (any or only nearly flat pairs) blew up at τ → 0 by t = 0.044, the run without them
@@ -606,15 +606,15 @@ pub fn remesh(
         }
     }
     let mut stats = RemeshStats::default();
-    // Split only once some edge passed l_hi, then down to l_split (hysteresis).
+    // Split only once some edge passed l_hi, then down to l_split (hysteresis). The test
+    // walks the triangles' edges: no edge map is built on the steps without an event.
+    let triggered = || {
+        w.tris
+            .iter()
+            .any(|t| (0..3).any(|e| w.edge_len(t[e], t[(e + 1) % 3]) > params.l_hi))
+    };
     let l_split = match params.l_split {
-        Some(l)
-            if w.edges()
-                .keys()
-                .any(|&(a, b)| w.edge_len(a, b) > params.l_hi) =>
-        {
-            l.min(params.l_hi)
-        }
+        Some(l) if triggered() => l.min(params.l_hi),
         _ => params.l_hi,
     };
     for _ in 0..4 {

@@ -460,8 +460,6 @@ impl RunOptions {
         let name = self.scenario.clone().unwrap_or_else(|| "custom".into());
         let scene = Scene::parse(&name).ok_or_else(|| ConfigError::UnknownScene(name.clone()))?;
         let d = scene.defaults();
-        let rate_form_by_default = self.adaptive.unwrap_or(false)
-            || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
         let mesh =
             match (&self.mesh, scene) {
                 (Some(m), _) => m.clone(),
@@ -492,6 +490,17 @@ impl RunOptions {
                 })
             }
         };
+        // Adaptive and BDF2 runs use the rate form (the scene's D unless given): with the
+        // paper's (K) the tangential mesh motion per step does not shrink with τ (method
+        // §10), so neither an error estimate in τ nor BDF2's extrapolation of the mesh
+        // motion has a smooth trajectory to work on (measured, method §11).
+        let rate_form_by_default = self.adaptive.unwrap_or(false)
+            || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
+        let mesh_diffusivity = self
+            .mesh_diffusivity
+            .map(|d| positive("mesh-diffusivity", d))
+            .transpose()?
+            .or(rate_form_by_default.then_some(d.adaptive_mesh_diffusivity));
         let re = positive("re", self.re.unwrap_or(d.re))?;
         let be = positive("be", self.be.unwrap_or(d.be))?;
         let tau = positive("tau", self.tau.unwrap_or(d.tau))?;
@@ -562,28 +571,18 @@ impl RunOptions {
                 .relax_tau
                 .map(|v| positive("relax-tau", v))
                 .transpose()?,
-            // Adaptive and BDF2 runs use the rate form (the scene's D unless given): with the
-            // paper's (K) the tangential mesh motion per step does not shrink with τ (method
-            // §10), so neither an error estimate in τ nor BDF2's extrapolation of the mesh
-            // motion has a smooth trajectory to work on (measured, method §11).
-            mesh_diffusivity: self
-                .mesh_diffusivity
-                .map(|d| positive("mesh-diffusivity", d))
-                .transpose()?
-                .or(rate_form_by_default.then_some(d.adaptive_mesh_diffusivity)),
+            mesh_diffusivity,
             adaptive: self.adaptive.unwrap_or(false),
             remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
             // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
-            energy_law: self.energy_law.unwrap_or(
-                if self.mesh_diffusivity.is_some() || rate_form_by_default {
-                    d.rate_form_energy_law
-                } else {
-                    EnergyLaw::Scheme
-                },
-            ),
+            energy_law: self.energy_law.unwrap_or(if mesh_diffusivity.is_some() {
+                d.rate_form_energy_law
+            } else {
+                EnergyLaw::Scheme
+            }),
             time_scheme: self.time_scheme.unwrap_or_default(),
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self

@@ -354,3 +354,61 @@ fn time_study_reuses_finished_runs() {
     }
     assert!(fds_gpu::study::time_convergence(&study(Some(5.0)), dir.path(), flag()).is_err());
 }
+
+/// The Richardson reference of `study work-precision`: from fixed τ and τ/2 of a
+/// first-order scheme the extrapolated E_H is E_f + (E_f − E_c), so the coarse run's E_H
+/// error is exactly twice the fine run's (|E_c − E_ref| = 2 |E_f − E_c|); every row is
+/// measured from it, and a study that lets the runs remesh is refused before it runs.
+#[test]
+fn work_precision_richardson_reference() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let flag = || std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let study = |remesh: Option<bool>| fds_gpu::study::WorkPrecision {
+        scenario: "perturbed-sphere",
+        mesh: Some("sphere:1"),
+        t_end: 0.04,
+        taus: &[0.01, 0.005, 0.0025],
+        tols: &[1e-2],
+        reference: fds_gpu::study::Reference::Richardson,
+        base: RunOptions {
+            mesh_diffusivity: Some(10.0),
+            remesh,
+            ..Default::default()
+        },
+        reuse: false,
+        schemes: &[],
+    };
+    let refused = fds_gpu::study::work_precision(&study(None), &dir.path().join("a"), flag());
+    assert!(
+        matches!(refused, Err(fds_gpu::run::RunError::StudyReference(_))),
+        "a study whose runs may remesh was not refused"
+    );
+    let rows = fds_gpu::study::work_precision(&study(Some(false)), &dir.path().join("b"), flag())
+        .expect("study");
+    let names: Vec<_> = rows.iter().map(|r| (r.method, r.param)).collect();
+    assert_eq!(
+        names,
+        [
+            ("reference", 0.0025),
+            ("fixed", 0.01),
+            ("fixed", 0.005),
+            ("fixed", 0.0025),
+            ("adaptive", 1e-2)
+        ]
+    );
+    let (coarse, fine) = (&rows[2], &rows[3]);
+    assert!(fine.err_e_helfrich > 0.0);
+    let ratio = coarse.err_e_helfrich / fine.err_e_helfrich;
+    assert!((ratio - 2.0).abs() < 1e-6, "E_H error ratio {ratio}, not 2");
+    let ratio = coarse.err_e_kinetic / fine.err_e_kinetic;
+    assert!(
+        (ratio - 2.0).abs() < 1e-6,
+        "E_kin error ratio {ratio}, not 2"
+    );
+    // The reference's own cost is the two runs it is made of.
+    assert_eq!(rows[0].steps, coarse.steps + fine.steps);
+    let csv = std::fs::read_to_string(dir.path().join("b/work_precision.csv")).expect("csv");
+    assert!(csv.contains("reference: Richardson extrapolation (order 1)"));
+    assert!(csv.contains("observed order from tau"));
+    assert!(csv.contains(fds_gpu::study::WORK_PRECISION_HEADER));
+}

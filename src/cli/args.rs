@@ -184,8 +184,13 @@ pub struct WorkPrecisionArgs {
     #[arg(long, value_delimiter = ',', value_name = "bdf1,bdf2")]
     pub time_schemes: Vec<fds_gpu::scheme::step::TimeScheme>,
     /// τ of the reference run (fixed).
-    #[arg(long)]
-    pub reference_tau: f64,
+    #[arg(long, required_unless_present = "reference_richardson")]
+    pub reference_tau: Option<f64>,
+    /// Instead of a reference run: the Richardson extrapolation of the two finest fixed
+    /// runs of the ladder (order of the last scheme; needs `--remesh off`). A third fixed
+    /// τ at the same ratio gives the observed order that checks it.
+    #[arg(long, conflicts_with = "reference_tau")]
+    pub reference_richardson: bool,
     /// Initial τ of the adaptive runs (default: the scene's).
     #[arg(long)]
     pub tau: Option<f64>,
@@ -293,6 +298,10 @@ pub struct StudyScheme {
     /// the fixed-τ ladder and the reference the adaptive runs' model.
     #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
     pub hold_invariants: Option<bool>,
+    /// The energy the guard checks in every run, surface or scheme (as `run --energy-law`;
+    /// default: the scene's). It decides which steps are accepted, not what a step computes.
+    #[arg(long, value_name = "surface|scheme", value_parser = fds_gpu::run::config::energy_law)]
+    pub energy_law: Option<fds_gpu::run::config::EnergyLaw>,
 }
 
 impl StudyScheme {
@@ -307,6 +316,7 @@ impl StudyScheme {
             time_scheme: self.time_scheme,
             remesh: self.remesh,
             hold_invariants: self.hold_invariants,
+            energy_law: self.energy_law,
             ..Default::default()
         }
     }

@@ -123,7 +123,7 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
             if !(a.t_end.is_finite() && a.t_end > 0.0) {
                 bail!("--t-end {}: must be finite and > 0", a.t_end);
             }
-            for &tau in taus.iter().chain([&a.reference_tau]) {
+            for &tau in taus.iter().chain(a.reference_tau.as_ref()) {
                 let steps = (a.t_end / tau).round();
                 if !(tau.is_finite() && tau > 0.0) || steps > fds_gpu::run::config::MAX_STEPS as f64
                 {
@@ -149,7 +149,10 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 t_end: a.t_end,
                 taus: &taus,
                 tols: &tols,
-                reference_tau: a.reference_tau,
+                reference: match a.reference_tau {
+                    Some(tau) => fds_gpu::study::Reference::Fixed(tau),
+                    None => fds_gpu::study::Reference::Richardson,
+                },
                 base: fds_gpu::run::RunOptions {
                     order: a.order,
                     tau: a.tau,

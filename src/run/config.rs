@@ -55,7 +55,8 @@ pub enum EnergyLaw {
     Surface,
 }
 
-fn energy_law(s: &str) -> Result<EnergyLaw, String> {
+/// Parses `--energy-law surface|scheme`.
+pub fn energy_law(s: &str) -> Result<EnergyLaw, String> {
     match s.to_ascii_lowercase().as_str() {
         "scheme" => Ok(EnergyLaw::Scheme),
         "surface" => Ok(EnergyLaw::Surface),
@@ -196,7 +197,9 @@ pub struct RunOptions {
     /// Which energy the energy law checks (method §10): `surface` takes E_H from the
     /// curvature of the new surface itself (one extra mass solve per step; free of the
     /// semi-implicit lag of the step's H, but moved by remeshing), `scheme` from the step's
-    /// H, solved on the previous surface (default scheme; method §10 has both measured).
+    /// H, solved on the previous surface (default: the scene's law for the rate form, i.e.
+    /// surface for the bunny's adaptive, bdf2 and `--mesh-diffusivity` runs; scheme
+    /// otherwise; method §10 has both measured).
     #[arg(long, value_parser = energy_law, value_name = "surface|scheme")]
     pub energy_law: Option<EnergyLaw>,
     /// The time discretization: `bdf1`, the paper's semi-implicit Euler step, or `bdf2`,

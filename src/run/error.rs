@@ -46,4 +46,7 @@ pub enum RunError {
         /// Its status.
         status: String,
     },
+    /// A study's reference cannot be formed from its runs.
+    #[error("study reference: {0}")]
+    StudyReference(String),
 }

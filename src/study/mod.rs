@@ -21,7 +21,10 @@ pub use convergence::{convergence, write_convergence, StudyRow, TauScaling};
 pub use killing_table::{killing_table, KillingRow};
 pub use stability::{stability, StabilityCell};
 pub use time::{time_convergence, TimeRow, TimeStudy};
-pub use work_precision::{work_precision, WorkPrecision, WorkRow, WORK_PRECISION_HEADER};
+pub use work_precision::{
+    observed_order, richardson, work_precision, Reference, WorkPrecision, WorkRow,
+    WORK_PRECISION_HEADER,
+};
 
 /// Runs one configuration quietly (no VTU) in `dir`; returns its summary, whatever its
 /// status, and the run (its final surface and state).

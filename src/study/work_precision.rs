@@ -10,6 +10,19 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+/// Where the errors of a work–precision study are measured from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Reference {
+    /// One fixed-τ run of the last scheme at this τ (directory `reference`).
+    Fixed(f64),
+    /// The Richardson extrapolation of the last scheme's two finest fixed-τ runs of the
+    /// ladder, τ_f < τ_c with r = τ_c/τ_f and the scheme's order p: every quantity Q (E_H,
+    /// E_kin and each P_k node of X(T)) is Q_f + (Q_f − Q_c)/(r^p − 1). Its error is one
+    /// order higher than the finer run's, at no run beyond the ladder. The two runs must
+    /// share one triangulation (`--remesh off`) so that their nodes correspond.
+    Richardson,
+}
+
 /// The setting of a work–precision study.
 #[derive(Clone, Debug)]
 pub struct WorkPrecision<'a> {
@@ -23,8 +36,8 @@ pub struct WorkPrecision<'a> {
     pub taus: &'a [f64],
     /// Tolerances of the adaptive runs.
     pub tols: &'a [f64],
-    /// τ of the reference run.
-    pub reference_tau: f64,
+    /// The reference the errors are measured from.
+    pub reference: Reference,
     /// Options every run shares (Re, Be, `--mesh-diffusivity`, the adaptive runs' initial
     /// τ as `tau`, …).
     pub base: RunOptions,
@@ -72,11 +85,44 @@ pub struct WorkRow {
 pub const WORK_PRECISION_HEADER: &str =
     "method,param,steps,rejected,wall_s,err_dist,err_e_helfrich,err_e_kinetic,max_d_area";
 
-/// Runs the reference, the fixed ladder and the adaptive ladder of `study` in `out`
-/// (subdirectories `reference`, `fixed{i}`, `adaptive{i}`), and writes
-/// `work_precision.csv` (the reference's own row first, errors 0; a ladder run the guard
-/// stopped is named in a `#` line instead of a row) and `work_precision.png` (relative
-/// E_H(T) error and surface distance against wall seconds, one line per method).
+/// A ladder run that reached T.
+struct Done {
+    method: &'static str,
+    scheme: TimeScheme,
+    adaptive: bool,
+    param: f64,
+    summary: crate::run::Summary,
+    surface: crate::mesh::Surface,
+}
+
+/// What the errors are measured from: E_H(T), E_kin(T), S_ref(T), its own row and how it
+/// was formed (the CSV's first line says it).
+struct RefState {
+    e_helfrich: f64,
+    e_kinetic: f64,
+    surface: crate::mesh::Surface,
+    row: WorkRow,
+    what: String,
+}
+
+/// Q_f + (Q_f − Q_c)/(r^p − 1): the Richardson extrapolation of a quantity computed with
+/// steps τ_f and τ_c = r τ_f by a scheme of order p (its leading error term cancels).
+pub fn richardson(fine: f64, coarse: f64, ratio: f64, order: u32) -> f64 {
+    fine + (fine - coarse) / (ratio.powi(order as i32) - 1.0)
+}
+
+/// The observed order ln(|Q₃ − Q₂| / |Q₂ − Q₁|) / ln r of three runs at τ₁ < τ₂ < τ₃ with
+/// one ratio r: the check that the two finer runs are in the range where the Richardson
+/// extrapolation holds (it should be close to the scheme's order).
+pub fn observed_order(q1: f64, q2: f64, q3: f64, ratio: f64) -> f64 {
+    ((q3 - q2).abs() / (q2 - q1).abs()).ln() / ratio.ln()
+}
+
+/// Runs the reference (unless it is extrapolated), the fixed ladder and the adaptive
+/// ladder of `study` in `out` (subdirectories `reference`, `fixed{i}`, `adaptive{i}`), and
+/// writes `work_precision.csv` (the reference's own row first, errors 0; a ladder run the
+/// guard stopped is named in a `#` line instead of a row) and `work_precision.png`
+/// (relative E_H(T) error and surface distance against wall seconds, one line per method).
 pub fn work_precision(
     study: &WorkPrecision,
     out: &Path,
@@ -101,6 +147,21 @@ pub fn work_precision(
         }));
     }
     let reference_scheme = *schemes.last().unwrap_or(&TimeScheme::Bdf1);
+    // The extrapolation combines two fixed runs node by node; checked before any run.
+    if study.reference == Reference::Richardson {
+        if study.taus.len() < 2 {
+            return Err(RunError::StudyReference(
+                "a Richardson reference needs at least two fixed τ (--taus)".into(),
+            ));
+        }
+        if study.base.remesh != Some(false) {
+            return Err(RunError::StudyReference(
+                "a Richardson reference combines the nodes of two fixed-τ runs, so every run \
+                 must keep its triangulation: add --remesh off"
+                    .into(),
+            ));
+        }
+    }
     let opts = |tau: Option<f64>, tol: Option<f64>, scheme: TimeScheme| {
         let mut o = RunOptions {
             scenario: Some(study.scenario.into()),
@@ -123,65 +184,48 @@ pub fn work_precision(
         }
         o
     };
-    let run = |name: String, o: RunOptions| {
-        let dir = out.join(name);
-        match study
-            .reuse
-            .then(|| finished_run(&dir, &o, interrupt.clone()))
-        {
-            Some(Ok(Some(done))) => Ok(done),
-            Some(Err(e)) => Err(e),
-            _ => run_state(&dir, o, interrupt.clone()),
+    let fixed_reference = match study.reference {
+        Reference::Fixed(tau) => {
+            let o = opts(Some(tau), None, reference_scheme);
+            let dir = out.join("reference");
+            let (rs, r) = match study
+                .reuse
+                .then(|| finished_run(&dir, &o, interrupt.clone()))
+            {
+                Some(Ok(Some(done))) => done,
+                Some(Err(e)) => return Err(e),
+                _ => run_state(&dir, o, interrupt.clone())?,
+            };
+            Some((rs, r.surface))
         }
+        Reference::Richardson => None,
     };
-    let (rs, reference) = run(
-        "reference".into(),
-        opts(Some(study.reference_tau), None, reference_scheme),
-    )?;
-    let locator = crate::mesh::distance::SurfaceDistance::new(&reference.surface);
-    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
-    let row = |method: &'static str,
-               param: f64,
-               s: &crate::run::Summary,
-               surface: &crate::mesh::Surface| {
-        let n = surface.nodes.len().max(1) as f64;
-        WorkRow {
-            method,
-            param,
-            steps: s.steps,
-            rejected: s.rejected_steps,
-            wall_s: s.wall_seconds,
-            err_dist: (surface
-                .nodes
-                .iter()
-                .map(|&x| locator.distance(x).powi(2))
-                .sum::<f64>()
-                / n)
-                .sqrt(),
-            err_e_helfrich: rel(s.e_helfrich_final, rs.e_helfrich_final),
-            err_e_kinetic: rel(s.e_kinetic_final, rs.e_kinetic_final),
-            max_d_area: s.e_area,
-        }
-    };
-    let mut rows = vec![row("reference", rs.tau, &rs, &reference.surface)];
     // A ladder run that does not reach T (the guard stopped it) is a result too: it is
     // named in a comment line of the CSV, and the ladder goes on.
+    let mut done = Vec::new();
     let mut failed = Vec::new();
-    let mut ladder = |method: &'static str, name: String, param: f64, o: RunOptions| {
+    let mut ladder = |scheme: TimeScheme, adaptive: bool, name: String, param: f64, o| {
+        let method = method_name(adaptive, scheme);
         let dir = out.join(&name);
-        let done = match study
+        let (summary, r) = match study
             .reuse
             .then(|| finished_run(&dir, &o, interrupt.clone()))
         {
-            Some(Ok(Some(done))) => done,
+            Some(Ok(Some(d))) => d,
             Some(Err(e)) => return Err(e),
             _ => run_with_state(&dir, o, interrupt.clone())?,
         };
-        let (s, r) = done;
-        if s.status == "completed" {
-            rows.push(row(method, param, &s, &r.surface));
+        if summary.status == "completed" {
+            done.push(Done {
+                method,
+                scheme,
+                adaptive,
+                param,
+                summary,
+                surface: r.surface,
+            });
         } else {
-            failed.push(format!("{method} {param:e} ({name}): {}", s.status));
+            failed.push(format!("{method} {param:e} ({name}): {}", summary.status));
         }
         Ok(())
     };
@@ -194,7 +238,8 @@ pub fn work_precision(
         for (i, &tau) in study.taus.iter().enumerate() {
             let steps = (t_end / tau).round().max(1.0);
             ladder(
-                method_name(false, scheme),
+                scheme,
+                false,
                 format!("fixed{i}{suffix}"),
                 t_end / steps,
                 opts(Some(tau), None, scheme),
@@ -202,30 +247,177 @@ pub fn work_precision(
         }
         for (i, &tol) in study.tols.iter().enumerate() {
             ladder(
-                method_name(true, scheme),
+                scheme,
+                true,
                 format!("adaptive{i}{suffix}"),
                 tol,
                 opts(None, Some(tol), scheme),
             )?;
         }
     }
-    write_work_precision(out, study, &rows, &failed)?;
+    let reference = match fixed_reference {
+        Some((rs, surface)) => RefState {
+            e_helfrich: rs.e_helfrich_final,
+            e_kinetic: rs.e_kinetic_final,
+            row: WorkRow {
+                method: "reference",
+                param: rs.tau,
+                steps: rs.steps,
+                rejected: rs.rejected_steps,
+                wall_s: rs.wall_seconds,
+                err_dist: 0.0,
+                err_e_helfrich: 0.0,
+                err_e_kinetic: 0.0,
+                max_d_area: rs.e_area,
+            },
+            surface,
+            what: format!("fixed tau = {} ({})", rs.tau, reference_scheme.name()),
+        },
+        None => extrapolated_reference(&done, study, reference_scheme)?,
+    };
+    let locator = crate::mesh::distance::SurfaceDistance::new(&reference.surface);
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
+    let mut rows = vec![reference.row.clone()];
+    for d in &done {
+        let n = d.surface.nodes.len().max(1) as f64;
+        let s = &d.summary;
+        rows.push(WorkRow {
+            method: d.method,
+            param: d.param,
+            steps: s.steps,
+            rejected: s.rejected_steps,
+            wall_s: s.wall_seconds,
+            err_dist: (d
+                .surface
+                .nodes
+                .iter()
+                .map(|&x| locator.distance(x).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt(),
+            err_e_helfrich: rel(s.e_helfrich_final, reference.e_helfrich),
+            err_e_kinetic: rel(s.e_kinetic_final, reference.e_kinetic),
+            max_d_area: s.e_area,
+        });
+    }
+    write_work_precision(out, study, &reference.what, &rows, &failed)?;
     Ok(rows)
+}
+
+/// The Richardson reference ([`Reference::Richardson`]) from the completed fixed runs of
+/// `scheme`: the two finest requested τ must both have reached T on one triangulation.
+fn extrapolated_reference(
+    done: &[Done],
+    study: &WorkPrecision,
+    scheme: TimeScheme,
+) -> Result<RefState, RunError> {
+    let mut taus: Vec<f64> = study
+        .taus
+        .iter()
+        .map(|&tau| study.t_end / (study.t_end / tau).round().max(1.0))
+        .collect();
+    taus.sort_by(f64::total_cmp);
+    let find = |tau: f64| {
+        done.iter()
+            .find(|d| d.scheme == scheme && !d.adaptive && d.param == tau)
+            .ok_or_else(|| {
+                RunError::StudyReference(format!(
+                    "the Richardson reference needs the fixed {} run at τ = {tau:e}, which \
+                     did not reach T",
+                    scheme.name()
+                ))
+            })
+    };
+    let (f, c) = (find(taus[0])?, find(taus[1])?);
+    if f.surface.flat.triangles != c.surface.flat.triangles
+        || f.surface.nodes.len() != c.surface.nodes.len()
+    {
+        return Err(RunError::StudyReference(format!(
+            "the fixed runs at τ = {:e} and {:e} ended on different triangulations; the \
+             Richardson reference needs one (--remesh off)",
+            f.param, c.param
+        )));
+    }
+    let ratio = c.param / f.param;
+    let p = scheme.order();
+    let (sf, sc) = (&f.summary, &c.summary);
+    let mut surface = f.surface.clone();
+    for (x, (&xf, &xc)) in surface
+        .nodes
+        .iter_mut()
+        .zip(f.surface.nodes.iter().zip(&c.surface.nodes))
+    {
+        for a in 0..3 {
+            x[a] = richardson(xf[a], xc[a], ratio, p);
+        }
+    }
+    let e_helfrich = richardson(sf.e_helfrich_final, sc.e_helfrich_final, ratio, p);
+    let e_kinetic = richardson(sf.e_kinetic_final, sc.e_kinetic_final, ratio, p);
+    let mut what = format!(
+        "Richardson extrapolation (order {p}) of fixed tau = {:e} and {:e} ({}); its \
+         steps and wall_s are the two runs' sums, max_d_area the larger of theirs",
+        f.param,
+        c.param,
+        scheme.name()
+    );
+    // With a third run at the same ratio the extrapolation can be checked: the observed
+    // order of E_H and E_kin should be close to p.
+    if taus.len() >= 3 {
+        if let Ok(t) = find(taus[2]) {
+            if ((t.param / c.param) / ratio - 1.0).abs() < 1e-9 {
+                let (st, sf, sc) = (&t.summary, sf, sc);
+                what.push_str(&format!(
+                    "; observed order from tau = {:e}, {:e}, {:e}: E_H {:.3}, E_kin {:.3}",
+                    f.param,
+                    c.param,
+                    t.param,
+                    observed_order(
+                        sf.e_helfrich_final,
+                        sc.e_helfrich_final,
+                        st.e_helfrich_final,
+                        ratio
+                    ),
+                    observed_order(
+                        sf.e_kinetic_final,
+                        sc.e_kinetic_final,
+                        st.e_kinetic_final,
+                        ratio
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(RefState {
+        e_helfrich,
+        e_kinetic,
+        surface,
+        row: WorkRow {
+            method: "reference",
+            param: f.param,
+            steps: sf.steps + sc.steps,
+            rejected: sf.rejected_steps + sc.rejected_steps,
+            wall_s: sf.wall_seconds + sc.wall_seconds,
+            err_dist: 0.0,
+            err_e_helfrich: 0.0,
+            err_e_kinetic: 0.0,
+            max_d_area: sf.e_area.max(sc.e_area),
+        },
+        what,
+    })
 }
 
 fn write_work_precision(
     out: &Path,
     study: &WorkPrecision,
+    reference: &str,
     rows: &[WorkRow],
     failed: &[String],
 ) -> Result<(), RunError> {
-    let reference_scheme = study.schemes.last().copied().unwrap_or_default().name();
     let mut text = format!(
-        "# {} mesh {} T = {}; reference: fixed tau = {} ({reference_scheme}); errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
+        "# {} mesh {} T = {}; reference: {reference}; errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
         study.scenario,
         study.mesh.unwrap_or("(scene default)"),
         study.t_end,
-        study.reference_tau
     );
     for f in failed {
         text.insert_str(0, &format!("# did not reach T: {}\n", f.replace('\n', " ")));

@@ -302,6 +302,10 @@ pub struct StudyScheme {
     /// default: the scene's). It decides which steps are accepted, not what a step computes.
     #[arg(long, value_name = "surface|scheme", value_parser = fds_gpu::run::config::energy_law)]
     pub energy_law: Option<fds_gpu::run::config::EnergyLaw>,
+    /// Where the higher-order nodes of a mesh file go in every run, flat or smooth (as
+    /// `run --lift`; default: the scene's).
+    #[arg(long, value_enum, value_name = "flat|smooth")]
+    pub lift: Option<fds_gpu::mesh::Lifting>,
 }
 
 impl StudyScheme {
@@ -317,6 +321,7 @@ impl StudyScheme {
             remesh: self.remesh,
             hold_invariants: self.hold_invariants,
             energy_law: self.energy_law,
+            lift: self.lift,
             ..Default::default()
         }
     }

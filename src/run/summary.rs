@@ -186,6 +186,9 @@ pub struct MumpsFactors {
     pub memory_mb: usize,
     /// Memory of the largest rank, MB (INFOG(21)).
     pub max_rank_memory_mb: usize,
+    /// Pivots the threshold test delayed to a parent front (INFOG(13)): what makes the
+    /// factors and flops of one pattern grow with the values (the step's τ and state).
+    pub delayed_pivots: usize,
 }
 
 impl Run {
@@ -201,6 +204,7 @@ impl Run {
                 flops: m.flops,
                 memory_mb: m.memory_mb,
                 max_rank_memory_mb: m.max_rank_memory_mb,
+                delayed_pivots: m.delayed,
             })
     }
 

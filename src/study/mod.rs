@@ -108,6 +108,27 @@ fn finished_run(
     Ok((s.status == "completed").then_some((s, r)))
 }
 
+/// How a study makes one run: [`run_state`] or [`run_with_state`].
+type MakeRun = fn(&Path, RunOptions, Arc<AtomicBool>) -> Result<(Summary, Run), RunError>;
+
+/// The finished run in `dir` when `reuse` asks for it and there is one of this
+/// configuration ([`finished_run`]); otherwise `run` makes it ([`run_state`] or
+/// [`run_with_state`]).
+fn reused_or(
+    dir: &Path,
+    opts: RunOptions,
+    reuse: bool,
+    interrupt: Arc<AtomicBool>,
+    run: MakeRun,
+) -> Result<(Summary, Run), RunError> {
+    if reuse {
+        if let Some(done) = finished_run(dir, &opts, interrupt.clone())? {
+            return Ok(done);
+        }
+    }
+    run(dir, opts, interrupt)
+}
+
 /// Default output directory of a study.
 pub fn default_out(name: &str) -> PathBuf {
     let ts = std::time::SystemTime::now()

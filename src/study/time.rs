@@ -2,7 +2,7 @@
 //! nodal errors of X(T) and u(T), the errors of E_H(T) and E_kin(T), the shape and
 //! surface-distance errors, their EOCs, and the differences between neighbouring τ.
 
-use super::{finished_run, run_state};
+use super::{reused_or, run_state};
 use crate::fe::geometry::Vec3;
 use crate::run::{RunError, RunOptions};
 use std::path::Path;
@@ -95,14 +95,7 @@ pub fn time_convergence(
             steps: Some(steps),
             ..study.base.clone()
         };
-        let (s, run) = match study
-            .reuse
-            .then(|| finished_run(&dir, &opts, interrupt.clone()))
-        {
-            Some(Ok(Some(done))) => done,
-            Some(Err(e)) => return Err(e),
-            _ => run_state(&dir, opts, interrupt.clone())?,
-        };
+        let (s, run) = reused_or(&dir, opts, study.reuse, interrupt.clone(), run_state)?;
         if i + 1 == taus.len() {
             ref_normals = crate::measure::nodal_normals(&run.surface, &element);
         }

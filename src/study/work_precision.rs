@@ -2,7 +2,7 @@
 //! controller, each run measured at T against one fine fixed-τ reference
 //! (`work_precision.csv`, `work_precision.png`).
 
-use super::{finished_run, run_state, run_with_state};
+use super::{reused_or, run_state, run_with_state};
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{RunError, RunOptions};
 use crate::scheme::step::TimeScheme;
@@ -48,6 +48,16 @@ pub struct WorkPrecision<'a> {
     pub schemes: &'a [TimeScheme],
 }
 
+/// The τ a fixed run takes for a requested `tau`: a whole number of steps to `t_end`.
+fn fixed_tau(t_end: f64, tau: f64) -> f64 {
+    t_end / fixed_steps(t_end, tau)
+}
+
+/// The number of steps of that run (at least one).
+fn fixed_steps(t_end: f64, tau: f64) -> f64 {
+    (t_end / tau).round().max(1.0)
+}
+
 /// The `method` column of a ladder run.
 fn method_name(adaptive: bool, scheme: TimeScheme) -> &'static str {
     match (adaptive, scheme) {
@@ -87,7 +97,6 @@ pub const WORK_PRECISION_HEADER: &str =
 
 /// A ladder run that reached T.
 struct Done {
-    method: &'static str,
     scheme: TimeScheme,
     adaptive: bool,
     param: f64,
@@ -171,10 +180,8 @@ pub fn work_precision(
             ..study.base.clone()
         };
         if let Some(tau) = tau {
-            // Fixed τ: a whole number of steps to T.
-            let steps = (t_end / tau).round().max(1.0);
-            o.tau = Some(t_end / steps);
-            o.steps = Some(steps as usize);
+            o.tau = Some(fixed_tau(t_end, tau));
+            o.steps = Some(fixed_steps(t_end, tau) as usize);
             o.adaptive = Some(false);
         }
         if let Some(tol) = tol {
@@ -188,14 +195,7 @@ pub fn work_precision(
         Reference::Fixed(tau) => {
             let o = opts(Some(tau), None, reference_scheme);
             let dir = out.join("reference");
-            let (rs, r) = match study
-                .reuse
-                .then(|| finished_run(&dir, &o, interrupt.clone()))
-            {
-                Some(Ok(Some(done))) => done,
-                Some(Err(e)) => return Err(e),
-                _ => run_state(&dir, o, interrupt.clone())?,
-            };
+            let (rs, r) = reused_or(&dir, o, study.reuse, interrupt.clone(), run_state)?;
             Some((rs, r.surface))
         }
         Reference::Richardson => None,
@@ -205,19 +205,10 @@ pub fn work_precision(
     let mut done = Vec::new();
     let mut failed = Vec::new();
     let mut ladder = |scheme: TimeScheme, adaptive: bool, name: String, param: f64, o| {
-        let method = method_name(adaptive, scheme);
         let dir = out.join(&name);
-        let (summary, r) = match study
-            .reuse
-            .then(|| finished_run(&dir, &o, interrupt.clone()))
-        {
-            Some(Ok(Some(d))) => d,
-            Some(Err(e)) => return Err(e),
-            _ => run_with_state(&dir, o, interrupt.clone())?,
-        };
+        let (summary, r) = reused_or(&dir, o, study.reuse, interrupt.clone(), run_with_state)?;
         if summary.status == "completed" {
             done.push(Done {
-                method,
                 scheme,
                 adaptive,
                 param,
@@ -225,9 +216,10 @@ pub fn work_precision(
                 surface: r.surface,
             });
         } else {
+            let method = method_name(adaptive, scheme);
             failed.push(format!("{method} {param:e} ({name}): {}", summary.status));
         }
-        Ok(())
+        Ok::<(), RunError>(())
     };
     for &scheme in schemes {
         // bdf1 keeps the directory names of single-scheme studies (so --reuse finds them).
@@ -236,12 +228,11 @@ pub fn work_precision(
             TimeScheme::Bdf2 => "-bdf2",
         };
         for (i, &tau) in study.taus.iter().enumerate() {
-            let steps = (t_end / tau).round().max(1.0);
             ladder(
                 scheme,
                 false,
                 format!("fixed{i}{suffix}"),
-                t_end / steps,
+                fixed_tau(t_end, tau),
                 opts(Some(tau), None, scheme),
             )?;
         }
@@ -282,7 +273,7 @@ pub fn work_precision(
         let n = d.surface.nodes.len().max(1) as f64;
         let s = &d.summary;
         rows.push(WorkRow {
-            method: d.method,
+            method: method_name(d.adaptive, d.scheme),
             param: d.param,
             steps: s.steps,
             rejected: s.rejected_steps,
@@ -314,7 +305,7 @@ fn extrapolated_reference(
     let mut taus: Vec<f64> = study
         .taus
         .iter()
-        .map(|&tau| study.t_end / (study.t_end / tau).round().max(1.0))
+        .map(|&tau| fixed_tau(study.t_end, tau))
         .collect();
     taus.sort_by(f64::total_cmp);
     let find = |tau: f64| {
@@ -365,7 +356,7 @@ fn extrapolated_reference(
     if taus.len() >= 3 {
         if let Ok(t) = find(taus[2]) {
             if ((t.param / c.param) / ratio - 1.0).abs() < 1e-9 {
-                let (st, sf, sc) = (&t.summary, sf, sc);
+                let st = &t.summary;
                 what.push_str(&format!(
                     "; observed order from tau = {:e}, {:e}, {:e}: E_H {:.3}, E_kin {:.3}",
                     f.param,

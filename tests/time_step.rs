@@ -412,3 +412,94 @@ fn work_precision_richardson_reference() {
     assert!(csv.contains("observed order from tau"));
     assert!(csv.contains(fds_gpu::study::WORK_PRECISION_HEADER));
 }
+
+/// `--start`: a run that continues another run's checkpoint with the same τ is that run's
+/// trajectory, bit for bit (the whole state, its step history included, carries over); a
+/// continuation of another problem is refused naming the field; a work-precision study from
+/// the checkpoint counts its fixed runs' steps from the checkpoint's t.
+#[test]
+fn a_run_continued_from_a_checkpoint_is_the_same_trajectory() {
+    use fds_gpu::run::Run;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let flag = || std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let o = |steps: usize, out: &str| RunOptions {
+        mesh_diffusivity: Some(10.0),
+        out: Some(dir.path().join(out)),
+        ..opts("perturbed-sphere", "sphere:1", 1e-3, steps, true)
+    };
+    let run = |opts: RunOptions| {
+        let mut r = Run::new(opts.resolve().expect("config"), flag()).expect("set-up");
+        r.execute(&mut |_| {}).expect("run");
+        r
+    };
+    let whole = run(o(12, "whole"));
+    let _first = run(o(5, "first"));
+    let rest = run(RunOptions {
+        start: Some(dir.path().join("first")),
+        ..o(7, "rest")
+    });
+    assert_eq!(rest.state.step, 7);
+    assert_eq!(rest.state.t.to_bits(), whole.state.t.to_bits());
+    assert_eq!(
+        rest.diag.e_helfrich.to_bits(),
+        whole.diag.e_helfrich.to_bits()
+    );
+    assert_eq!(
+        rest.diag.e_kinetic.to_bits(),
+        whole.diag.e_kinetic.to_bits()
+    );
+    assert!(rest
+        .surface
+        .nodes
+        .iter()
+        .zip(&whole.surface.nodes)
+        .all(|(a, b)| a.map(f64::to_bits) == b.map(f64::to_bits)));
+    // ΔA is still measured against t = 0.
+    assert_eq!(rest.diag0.area.to_bits(), whole.diag0.area.to_bits());
+
+    let other = RunOptions {
+        mesh_diffusivity: Some(100.0),
+        start: Some(dir.path().join("first")),
+        ..o(7, "other")
+    }
+    .resolve()
+    .expect("config");
+    match Run::new(other, flag()) {
+        Err(e) => assert!(
+            e.to_string().contains("mesh-diffusivity"),
+            "the refusal does not name the field: {e}"
+        ),
+        Ok(_) => panic!("a continuation with another D was not refused"),
+    }
+
+    let t0 = 5.0 * 1e-3;
+    let study = fds_gpu::study::WorkPrecision {
+        scenario: "perturbed-sphere",
+        mesh: Some("sphere:1"),
+        t_end: t0 + 0.004,
+        taus: &[0.002, 0.001],
+        tols: &[],
+        reference: fds_gpu::study::Reference::Richardson,
+        base: RunOptions {
+            mesh_diffusivity: Some(10.0),
+            remesh: Some(false),
+            start: Some(dir.path().join("first")),
+            ..Default::default()
+        },
+        reuse: false,
+        schemes: &[],
+    };
+    let rows =
+        fds_gpu::study::work_precision(&study, &dir.path().join("wp"), flag()).expect("study");
+    let steps: Vec<_> = rows[1..].iter().map(|r| r.steps).collect();
+    assert_eq!(
+        steps,
+        [2, 4],
+        "fixed steps not counted from the checkpoint's t"
+    );
+    let csv = std::fs::read_to_string(dir.path().join("wp/work_precision.csv")).expect("csv");
+    assert!(
+        csv.contains("from the state of"),
+        "the CSV does not name the start"
+    );
+}

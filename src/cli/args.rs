@@ -306,6 +306,11 @@ pub struct StudyScheme {
     /// `run --lift`; default: the scene's).
     #[arg(long, value_enum, value_name = "flat|smooth")]
     pub lift: Option<fds_gpu::mesh::Lifting>,
+    /// Every run continues the state of this checkpoint (a run directory or its
+    /// checkpoint.bin) instead of starting at t = 0, to the same absolute T (as `run
+    /// --start`): a study of the time error after a transient, on one common state.
+    #[arg(long, value_name = "DIR")]
+    pub start: Option<PathBuf>,
 }
 
 impl StudyScheme {
@@ -322,6 +327,7 @@ impl StudyScheme {
             hold_invariants: self.hold_invariants,
             energy_law: self.energy_law,
             lift: self.lift,
+            start: self.start.clone(),
             ..Default::default()
         }
     }

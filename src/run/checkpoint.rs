@@ -198,6 +198,21 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
     Ok(())
 }
 
+/// The checkpoint file `path` names: `path` itself, or the checkpoint inside a run
+/// directory.
+pub fn locate(path: &Path) -> std::path::PathBuf {
+    if path.is_dir() {
+        path.join(FILE)
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// The time t of the state in the checkpoint `path` names ([`locate`]).
+pub fn start_time(path: &Path) -> Result<f64, CheckpointError> {
+    Ok(read(&locate(path))?.state.t)
+}
+
 /// Reads and checks a checkpoint.
 pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     let bad = |msg: &str| CheckpointError::Invalid {

@@ -212,6 +212,12 @@ pub struct RunOptions {
     /// each); added to the regular frames.
     #[arg(long, value_delimiter = ',')]
     pub output_times: Option<Vec<f64>>,
+    /// Start from the state of another run's checkpoint (its directory or its
+    /// checkpoint.bin) instead of t = 0: the same problem (scene, mesh, Re, Be, lifting, BGN
+    /// form, remeshing, drift correction must agree), continued to T with this run's time
+    /// stepping. `--steps` counts from the checkpoint's t; ΔA, ΔV stay relative to t = 0.
+    #[arg(long, value_name = "DIR")]
+    pub start: Option<PathBuf>,
     /// Linear solver: auto (MUMPS where built with it, else faer), mumps, faer, faer-amd,
     /// faer-metis, umfpack, umfpack-amd.
     #[arg(long, value_parser = solver_kind)]
@@ -330,6 +336,9 @@ pub struct RunConfig {
     /// Adaptive runs: largest τ (0: the smaller of T/10 and the stability cap c(Re, Be)·h³).
     #[serde(default)]
     pub tau_max: f64,
+    /// The checkpoint the run started from (None: t = 0 of the scene).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<PathBuf>,
     /// Extra frame times.
     #[serde(default)]
     pub output_times: Vec<f64>,
@@ -507,6 +516,15 @@ impl RunOptions {
         let re = positive("re", self.re.unwrap_or(d.re))?;
         let be = positive("be", self.be.unwrap_or(d.be))?;
         let tau = positive("tau", self.tau.unwrap_or(d.tau))?;
+        // A continued run counts its steps from the checkpoint's t.
+        let t0 = match &self.start {
+            Some(p) => super::checkpoint::start_time(p).map_err(|e| ConfigError::Invalid {
+                name: "start",
+                value: p.display().to_string(),
+                why: e.to_string(),
+            })?,
+            None => 0.0,
+        };
         let (steps, t_end) = match self.steps {
             Some(0) => {
                 return Err(ConfigError::Invalid {
@@ -522,10 +540,17 @@ impl RunOptions {
                     why: format!("more than {MAX_STEPS} steps"),
                 })
             }
-            Some(n) => (n, n as f64 * tau),
+            Some(n) => (n, t0 + n as f64 * tau),
             None => {
                 let t = positive("t-end", self.t_end.unwrap_or(d.t_end))?;
-                let n = (t / tau).round().max(1.0);
+                if t <= t0 {
+                    return Err(ConfigError::Invalid {
+                        name: "t-end",
+                        value: t.to_string(),
+                        why: format!("must be after the start checkpoint's t = {t0}"),
+                    });
+                }
+                let n = ((t - t0) / tau).round().max(1.0);
                 if n > MAX_STEPS as f64 {
                     return Err(ConfigError::Invalid {
                         name: "t-end",
@@ -633,6 +658,7 @@ impl RunOptions {
             backend: self.backend.unwrap_or_default(),
             adapter: self.adapter.clone(),
             precision: self.precision.unwrap_or_default(),
+            start: self.start.clone(),
         })
     }
 }

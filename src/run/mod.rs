@@ -134,9 +134,66 @@ fn targets(config: &RunConfig, d0: &Diagnostics) -> Option<crate::scheme::step::
         })
 }
 
+/// Whether `run` solves the problem whose state the checkpoint `path` (configuration `ck`)
+/// holds: the fields that define the equations and the initial condition must agree; the
+/// time stepping, the guard's bounds and the output may differ.
+fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Result<(), RunError> {
+    let unset_or = |v: Option<f64>| v.map_or_else(|| "unset".to_string(), |v| v.to_string());
+    let fields: [(&'static str, String, String); 13] = [
+        (
+            "scenario",
+            format!("{:?}", ck.scenario),
+            format!("{:?}", run.scenario),
+        ),
+        ("mesh", ck.mesh.clone(), run.mesh.clone()),
+        ("order", ck.order.to_string(), run.order.to_string()),
+        ("re", ck.re.to_string(), run.re.to_string()),
+        ("be", ck.be.to_string(), run.be.to_string()),
+        (
+            "volume-constraint",
+            ck.volume_constraint.to_string(),
+            run.volume_constraint.to_string(),
+        ),
+        ("lift", format!("{:?}", ck.lift), format!("{:?}", run.lift)),
+        (
+            "redistribute",
+            ck.redistribute.to_string(),
+            run.redistribute.to_string(),
+        ),
+        ("relax", ck.relax.to_string(), run.relax.to_string()),
+        ("relax-tau", unset_or(ck.relax_tau), unset_or(run.relax_tau)),
+        (
+            "mesh-diffusivity",
+            unset_or(ck.mesh_diffusivity),
+            unset_or(run.mesh_diffusivity),
+        ),
+        ("remesh", ck.remesh.to_string(), run.remesh.to_string()),
+        (
+            "hold-invariants",
+            ck.hold_invariants.to_string(),
+            run.hold_invariants.to_string(),
+        ),
+    ];
+    match fields.into_iter().find(|(_, a, b)| a != b) {
+        None => Ok(()),
+        Some((name, a, b)) => Err(ConfigError::Invalid {
+            name: "start",
+            value: path.display().to_string(),
+            why: format!(
+                "the checkpoint's run has {name} = {a}, this run {b}: a continuation must solve \
+                 the same problem (give --{name} as that run had it)"
+            ),
+        }
+        .into()),
+    }
+}
+
 impl Run {
     /// Sets up a new run in `config.out` (created; must be empty of a previous run).
     pub fn new(config: RunConfig, interrupt: Arc<AtomicBool>) -> Result<Self, RunError> {
+        if let Some(start) = config.start.clone() {
+            return Self::continued(config, &start, interrupt);
+        }
         let (mut surface, _report) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
         crate::scheme::curvature::redistribute(
             &mut surface,
@@ -248,6 +305,137 @@ impl Run {
             },
             control: controller::ControllerState {
                 tau_cap,
+                ..Default::default()
+            },
+            csv,
+            frames,
+            config,
+            started: Instant::now(),
+            wall_before: 0.0,
+            interrupt,
+            notices,
+            backend,
+        };
+        let (div0, _) =
+            divergence_error(&run.surface, &run.re_el, &run.state.u).map_err(StepError::from)?;
+        run.write_row(
+            &StepReport {
+                div_error: div0,
+                ..Default::default()
+            },
+            &guard::Checked {
+                est: Default::default(),
+                bound: 0.0,
+                est_seconds: 0.0,
+            },
+            &RemeshEvent::default(),
+        )?;
+        run.write_frame()?;
+        Ok(run)
+    }
+
+    /// Sets up a run in `config.out` that continues the state of another run's checkpoint
+    /// (`--start`): its surface, triangulation, u, H, p, λ, the step history (Y^n/τ_{n−1}
+    /// is the advecting mesh velocity), X⁰ and the t = 0 diagnostics (ΔA, ΔV and the drift
+    /// correction's targets stay those of the whole trajectory), with this run's time
+    /// stepping: τ, adaptivity, tolerance, time scheme, T. Steps count from 0 at the
+    /// checkpoint's t; the extrema are this run's. The problem must be the checkpoint's:
+    /// a field of the model that differs is an error naming it.
+    fn continued(
+        config: RunConfig,
+        start: &std::path::Path,
+        interrupt: Arc<AtomicBool>,
+    ) -> Result<Self, RunError> {
+        let path = checkpoint::locate(start);
+        let ck = checkpoint::read(&path)?;
+        same_problem(&ck.config, &config, &path)?;
+        let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
+        if let Some(tris) = &ck.triangles {
+            surface = surface.with_triangles(tris.clone(), &ck.nodes);
+        }
+        if surface.velocity.n_nodes != ck.nodes.len() {
+            return Err(checkpoint::CheckpointError::Invalid {
+                path: path.display().to_string(),
+                msg: format!(
+                    "its triangulation has {} P_k nodes, its state {}",
+                    surface.velocity.n_nodes,
+                    ck.nodes.len()
+                ),
+            }
+            .into());
+        }
+        surface.nodes = ck.nodes.clone();
+        output::prepare_dir(&config.out)?;
+        let params = config.step_params();
+        let re_el = ReferenceElement::new(config.order);
+        let (mut stepper, backend, mut notices) = machinery(&config, &surface, params)?;
+        stepper.targets = match ck.targets {
+            Some((area, volume)) => Some(crate::scheme::step::InvariantTargets { area, volume })
+                .filter(|_| config.hold_invariants),
+            None => targets(&config, &ck.diag0),
+        };
+        let ck_step = ck.state.step;
+        let mut state = ck.state;
+        state.step = 0;
+        if config.time_scheme == crate::scheme::step::TimeScheme::Bdf1 {
+            // BDF1 reads no history beyond Y^n, τ_{n−1} and u^{n−1}.
+            state.prev_tau2 = 0.0;
+            state.y_prev.clear();
+            state.u_prev2.clear();
+        }
+        let mut diag =
+            diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
+        diag.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
+        let d0 = ck.diag0;
+        let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
+            path: config.out.display().to_string(),
+            msg: e.to_string(),
+        })?;
+        crate::io::atomic::write_atomic(&config.out.join("config.toml"), text.as_bytes())?;
+        let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
+        let frames = Frames::new(&config.out, config.vtu);
+        // The cap is the scene's at S⁰ (h of the initial triangulation, as the run that
+        // wrote the checkpoint had it).
+        let tau_cap = if ck.control.tau_cap > 0.0 {
+            ck.control.tau_cap
+        } else {
+            controller::stability_tau_max_for(
+                config.time_scheme,
+                config.re,
+                config.be,
+                surface.mesh_size(),
+            )
+        };
+        notices.push(format!(
+            "continuing the state of {} at t = {} (step {} of that run)",
+            path.display(),
+            state.t,
+            ck_step
+        ));
+        let mut run = Self {
+            remesh: ck.remesh.filter(|_| config.remesh),
+            nodes0: ck.nodes0,
+            surface,
+            state,
+            stepper,
+            re_el,
+            diag,
+            diag0: d0,
+            extrema: Extrema {
+                e_area: ((diag.area - d0.area) / d0.area).abs(),
+                e_volume: ((diag.volume - d0.volume) / d0.volume).abs(),
+                q_s_max: diag.q_s,
+                last_e_total: diag.e_total_law(),
+                e_total_before_last: ck.extrema.e_total_before_last,
+                ..Default::default()
+            },
+            // The energy bound's memory of the last step (ε, ΔE) and the velocity scale carry
+            // over; the step-size memory starts afresh at this run's τ.
+            control: controller::ControllerState {
+                tau_cap,
+                u_peak: ck.control.u_peak,
+                eps_prev: ck.control.eps_prev,
+                de_prev: ck.control.de_prev,
                 ..Default::default()
             },
             csv,

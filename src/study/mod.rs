@@ -129,6 +129,28 @@ fn reused_or(
     run(dir, opts, interrupt)
 }
 
+/// The t at which every run of a study starts: that of `--start`'s checkpoint, else 0.
+fn start_time(base: &RunOptions) -> Result<f64, RunError> {
+    match &base.start {
+        Some(p) => Ok(crate::run::checkpoint::start_time(p)?),
+        None => Ok(0.0),
+    }
+}
+
+/// The time from the study's start ([`start_time`]) to `t_end`, which must be after it.
+fn time_span(base: &RunOptions, t_end: f64) -> Result<f64, RunError> {
+    let t0 = start_time(base)?;
+    if t_end.is_finite() && t_end > t0 {
+        Ok(t_end - t0)
+    } else {
+        Err(RunError::Config(crate::run::ConfigError::Invalid {
+            name: "t-end",
+            value: t_end.to_string(),
+            why: format!("must be after the study's start t = {t0}"),
+        }))
+    }
+}
+
 /// Default output directory of a study.
 pub fn default_out(name: &str) -> PathBuf {
     let ts = std::time::SystemTime::now()

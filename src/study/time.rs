@@ -80,18 +80,19 @@ pub fn time_convergence(
         wall: f64,
     }
     let (t_end, taus) = (study.t_end, study.taus);
+    let span = super::time_span(&study.base, t_end)?;
     let element = crate::fe::geometry::ReferenceElement::new(study.order);
     let mut finals = Vec::new();
     // Nodal normals of the reference's final surface (the last run), for the shape error.
     let mut ref_normals = Vec::new();
     for (i, &tau) in taus.iter().enumerate() {
-        let steps = (t_end / tau).round().max(1.0) as usize;
+        let steps = (span / tau).round().max(1.0) as usize;
         let dir = out.join(format!("tau{i}"));
         let opts = RunOptions {
             scenario: Some(study.scenario.into()),
             mesh: Some(study.mesh.into()),
             order: Some(study.order),
-            tau: Some(t_end / steps as f64),
+            tau: Some(span / steps as f64),
             steps: Some(steps),
             ..study.base.clone()
         };

@@ -2,7 +2,7 @@
 //! controller, each run measured at T against one fine fixed-τ reference
 //! (`work_precision.csv`, `work_precision.png`).
 
-use super::{reused_or, run_state, run_with_state};
+use super::{reused_or, run_state, run_with_state, start_time, time_span};
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{RunError, RunOptions};
 use crate::scheme::step::TimeScheme;
@@ -48,14 +48,15 @@ pub struct WorkPrecision<'a> {
     pub schemes: &'a [TimeScheme],
 }
 
-/// The τ a fixed run takes for a requested `tau`: a whole number of steps to `t_end`.
-fn fixed_tau(t_end: f64, tau: f64) -> f64 {
-    t_end / fixed_steps(t_end, tau)
+/// The τ a fixed run takes for a requested `tau`: a whole number of steps over the time
+/// `span` from the start (t = 0 or `--start`'s t) to T.
+fn fixed_tau(span: f64, tau: f64) -> f64 {
+    span / fixed_steps(span, tau)
 }
 
 /// The number of steps of that run (at least one).
-fn fixed_steps(t_end: f64, tau: f64) -> f64 {
-    (t_end / tau).round().max(1.0)
+fn fixed_steps(span: f64, tau: f64) -> f64 {
+    (span / tau).round().max(1.0)
 }
 
 /// The `method` column of a ladder run.
@@ -138,6 +139,7 @@ pub fn work_precision(
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<WorkRow>, RunError> {
     let t_end = study.t_end;
+    let span = time_span(&study.base, t_end)?;
     let schemes: &[TimeScheme] = if study.schemes.is_empty() {
         &[TimeScheme::Bdf1]
     } else {
@@ -180,8 +182,8 @@ pub fn work_precision(
             ..study.base.clone()
         };
         if let Some(tau) = tau {
-            o.tau = Some(fixed_tau(t_end, tau));
-            o.steps = Some(fixed_steps(t_end, tau) as usize);
+            o.tau = Some(fixed_tau(span, tau));
+            o.steps = Some(fixed_steps(span, tau) as usize);
             o.adaptive = Some(false);
         }
         if let Some(tol) = tol {
@@ -232,7 +234,7 @@ pub fn work_precision(
                 scheme,
                 false,
                 format!("fixed{i}{suffix}"),
-                fixed_tau(t_end, tau),
+                fixed_tau(span, tau),
                 opts(Some(tau), None, scheme),
             )?;
         }
@@ -264,7 +266,7 @@ pub fn work_precision(
             surface,
             what: format!("fixed tau = {} ({})", rs.tau, reference_scheme.name()),
         },
-        None => extrapolated_reference(&done, study, reference_scheme)?,
+        None => extrapolated_reference(&done, study, span, reference_scheme)?,
     };
     let locator = crate::mesh::distance::SurfaceDistance::new(&reference.surface);
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
@@ -300,13 +302,10 @@ pub fn work_precision(
 fn extrapolated_reference(
     done: &[Done],
     study: &WorkPrecision,
+    span: f64,
     scheme: TimeScheme,
 ) -> Result<RefState, RunError> {
-    let mut taus: Vec<f64> = study
-        .taus
-        .iter()
-        .map(|&tau| fixed_tau(study.t_end, tau))
-        .collect();
+    let mut taus: Vec<f64> = study.taus.iter().map(|&tau| fixed_tau(span, tau)).collect();
     taus.sort_by(f64::total_cmp);
     let find = |tau: f64| {
         done.iter()
@@ -404,8 +403,16 @@ fn write_work_precision(
     rows: &[WorkRow],
     failed: &[String],
 ) -> Result<(), RunError> {
+    let start = match &study.base.start {
+        Some(p) => format!(
+            " from the state of {} at t = {}",
+            p.display(),
+            start_time(&study.base)?
+        ),
+        None => String::new(),
+    };
     let mut text = format!(
-        "# {} mesh {} T = {}; reference: {reference}; errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
+        "# {} mesh {} T = {}{start}; reference: {reference}; errors at T against it (err_e_*: relative)\n{WORK_PRECISION_HEADER}\n",
         study.scenario,
         study.mesh.unwrap_or("(scene default)"),
         study.t_end,

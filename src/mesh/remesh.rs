@@ -47,16 +47,25 @@ pub struct RemeshParams {
     /// steps without it, each rebuilding the stepper; docs/results/adaptive.md).
     #[serde(default)]
     pub l_split: Option<f64>,
-    /// Collapse edges shorter than this.
+    /// Collapse the edges of triangles whose h_T (longest edge) fell below this.
     pub l_lo: f64,
+    /// Once a triangle's h_T is below `l_lo`, collapse every triangle whose h_T is below
+    /// this (≥ `l_lo`; `None`: `l_lo`): the hysteresis of `l_split` mirrored, so that one
+    /// event takes in a whole shrinking region.
+    #[serde(default)]
+    pub l_merge: Option<f64>,
     /// Flip an edge when a triangle beside it has q_T (longest/shortest edge) above this
     /// and the flip lowers the larger q_T of the pair.
     pub q_t_max: f64,
 }
 
 impl RemeshParams {
-    /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_lo = min h_T / 2, so the
-    /// remeshed surface keeps q_S ≤ 3 q_S(0); l_split = l_hi / SPLIT_HYSTERESIS. No flips
+    /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_split = l_hi /
+    /// SPLIT_HYSTERESIS, l_lo = min(LO_FRACTION · min h_T, l_split / (2 SPLIT_HYSTERESIS²)),
+    /// l_merge = l_lo · SPLIT_HYSTERESIS, so the remeshed surface keeps q_S ≤ l_hi/l_lo
+    /// (1.5 q_S(0) on meshes with q_S(0) ≥ 1.78, such as the bunny's). A split's children
+    /// have h_T ≥ l_split/2 (the half edge or the longer other edge of the split triangle),
+    /// above l_merge: a split is never merged back in the next event. No flips
     /// (q_t_max = ∞): a flip re-covers a curved region by projection, and the discrete curvature of the new triangles jumps
     /// (bunny:5k, 7 flips at t = 0.026: E_H of the surface +13 %); the flow answers with a
     /// local velocity that a smaller τ makes larger, and every adaptive bunny run with flips
@@ -66,10 +75,13 @@ impl RemeshParams {
     pub fn from_initial(surface: &Surface) -> Self {
         let (h_max, q_s, _) = surface.edge_stats();
         let h_min = h_max / q_s;
+        let l_split = 1.5 * h_max / SPLIT_HYSTERESIS;
+        let l_lo = (LO_FRACTION * h_min).min(l_split / (2.0 * SPLIT_HYSTERESIS.powi(2)));
         Self {
             l_hi: 1.5 * h_max,
-            l_split: Some(1.5 * h_max / SPLIT_HYSTERESIS),
-            l_lo: 0.5 * h_min,
+            l_split: Some(l_split),
+            l_lo,
+            l_merge: Some(l_lo * SPLIT_HYSTERESIS),
             // f64::MAX, not ∞: the checkpoint header is JSON, where ∞ has no spelling.
             q_t_max: f64::MAX,
         }
@@ -77,11 +89,20 @@ impl RemeshParams {
 }
 
 /// l_hi / l_split: how far an edge must stretch after an event before it triggers the
-/// next. Its halves (≥ l_split/2 ≈ 0.68 max h_T(0)) stay above l_lo = ½ min h_T(0). Measured
+/// next. Its halves (≥ l_split/2 ≈ 0.68 max h_T(0)) stay above l_merge. Measured
 /// on bunny:5k from t = 0.91 (45 steps): 1.25 cut the events from 17 to 1 but split 707
 /// edges at once (+18 % triangles, +32 % factorization time); 1.1 split 241 (+5 %), again
 /// one event (docs/results/adaptive.md).
 pub const SPLIT_HYSTERESIS: f64 = 1.1;
+
+/// l_lo / min h_T(0), at most (see [`RemeshParams::from_initial`]). The splits alone let the
+/// triangle count grow where the flow stretches the surface, while the triangles it
+/// compresses (the area is conserved, so some must shrink) waited for l_lo = ½ min h_T(0):
+/// bunny:5k to T = 1.4 went from 4,984 to 9,844 triangles with 2,450 splits and 20
+/// collapses, and the factorization, 73 % of the run, grew with them
+/// (docs/results/adaptive.md). At 1 a triangle is merged once it is smaller than the
+/// initial mesh's smallest.
+pub const LO_FRACTION: f64 = 1.0;
 
 /// What one remeshing pass did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -606,16 +627,21 @@ pub fn remesh(
         }
     }
     let mut stats = RemeshStats::default();
-    // Split only once some edge passed l_hi, then down to l_split (hysteresis). The test
-    // walks the triangles' edges: no edge map is built on the steps without an event.
-    let triggered = || {
-        w.tris
-            .iter()
-            .any(|t| (0..3).any(|e| w.edge_len(t[e], t[(e + 1) % 3]) > params.l_hi))
+    // Split only once some edge passed l_hi, then down to l_split (hysteresis); collapse
+    // only once some h_T fell below l_lo, then up to l_merge. The tests walk the triangles'
+    // edges: no edge map is built on the steps without an event.
+    let h_t = |t: &[usize; 3]| {
+        (0..3)
+            .map(|e| w.edge_len(t[e], t[(e + 1) % 3]))
+            .fold(0.0, f64::max)
     };
     let l_split = match params.l_split {
-        Some(l) if triggered() => l.min(params.l_hi),
+        Some(l) if w.tris.iter().any(|t| h_t(t) > params.l_hi) => l.min(params.l_hi),
         _ => params.l_hi,
+    };
+    let l_merge = match params.l_merge {
+        Some(l) if w.tris.iter().any(|t| h_t(t) < params.l_lo) => l.max(params.l_lo),
+        _ => params.l_lo,
     };
     for _ in 0..4 {
         let s = w.split_pass(l_split);
@@ -624,7 +650,12 @@ pub fn remesh(
             break;
         }
     }
-    stats.collapses += w.collapse_pass(params.l_lo, params.l_hi);
+    // A merged triangle may not get an edge above l_split either: the next event would
+    // split it again.
+    stats.collapses += w.collapse_pass(
+        l_merge,
+        params.l_split.unwrap_or(params.l_hi).min(params.l_hi),
+    );
     stats.flips += w.flip_pass(params.q_t_max);
     if !stats.any() {
         return None;
@@ -779,6 +810,7 @@ mod tests {
             let p = RemeshParams {
                 l_hi: 0.8 * h,
                 l_split: None,
+                l_merge: None,
                 l_lo: 0.0,
                 q_t_max: f64::INFINITY,
             };
@@ -816,6 +848,7 @@ mod tests {
             l_hi,
             l_split,
             l_lo: 0.0,
+            l_merge: None,
             q_t_max: f64::INFINITY,
         };
         assert!(remesh(&s, &with(1.01 * h, Some(0.8 * h)), &Fields::default()).is_none());
@@ -829,6 +862,59 @@ mod tests {
         assert!(one.splits < hyst.splits, "{one:?} {hyst:?}");
     }
 
+    /// The same hysteresis for collapses: no event while every h_T is at least l_lo,
+    /// however many are below l_merge; once one falls below l_lo, the event collapses as a
+    /// plain pass at l_merge would, and more than at l_lo alone. The merged triangles'
+    /// edges stay at most l_split.
+    #[test]
+    fn collapses_wait_for_l_lo_then_go_up_to_l_merge() {
+        let (s, _) = crate::mesh::load::load_surface("perturbed-sphere:2", 2).unwrap();
+        let (h, q_s, _) = s.edge_stats();
+        let h_min = h / q_s;
+        let with = |l_lo: f64, l_merge: Option<f64>| RemeshParams {
+            l_hi: 2.0 * h,
+            l_split: Some(1.5 * h),
+            l_lo,
+            l_merge,
+            q_t_max: f64::MAX,
+        };
+        let f = Fields::default();
+        assert!(remesh(&s, &with(0.99 * h_min, Some(1.2 * h_min)), &f).is_none());
+        let (r, _, hyst) = remesh(&s, &with(1.01 * h_min, Some(1.2 * h_min)), &f)
+            .expect("the smallest triangle triggers");
+        let (_, _, plain) = remesh(&s, &with(1.2 * h_min, None), &f).expect("below 1.2 h_min");
+        let (_, _, one) = remesh(&s, &with(1.01 * h_min, None), &f).expect("the smallest");
+        assert_eq!(hyst, plain);
+        assert!(one.collapses < hyst.collapses, "{one:?} {hyst:?}");
+        closed_manifold(&r);
+        let (h_after, _, _) = r.edge_stats();
+        assert!(
+            h_after <= 1.5 * h,
+            "an edge of {h_after} > l_split = {}",
+            1.5 * h
+        );
+    }
+
+    /// The thresholds of a mesh: q_S ≤ 1.5 q_S(0) for the bunny (q_S(0) ≥ 1.78), and a
+    /// split's children (h_T ≥ l_split/2) lie above l_merge on every mesh.
+    #[test]
+    fn initial_thresholds() {
+        for mesh in ["bunny:1500", "sphere:2", "perturbed-sphere:1"] {
+            let (s, _) = crate::mesh::load::load_surface(mesh, 2).unwrap();
+            let (h, q_s, _) = s.edge_stats();
+            let p = RemeshParams::from_initial(&s);
+            let (l_split, l_merge) = (p.l_split.unwrap(), p.l_merge.unwrap());
+            assert!(l_split / 2.0 > l_merge, "{mesh}: {p:?}");
+            assert!(p.l_lo <= h / q_s * (1.0 + 1e-12), "{mesh}: {p:?}");
+            if q_s >= 1.78 {
+                assert!(
+                    (p.l_hi / p.l_lo - 1.5 * q_s).abs() < 1e-9 * q_s,
+                    "{mesh}: {p:?}"
+                );
+            }
+        }
+    }
+
     /// A checkpoint of a remeshed run stores its triangles and nodes; rebuilding the surface
     /// from them numbers the P_k and P_{k−1} nodes as the remesher did, so the stored state
     /// fits (resume of a remeshed run).
@@ -840,6 +926,7 @@ mod tests {
             l_hi: 0.8 * h,
             l_split: None,
             l_lo: 1.05 * h / q_s,
+            l_merge: None,
             q_t_max: 1.5,
         };
         let (r, _, _) = remesh(&s, &p, &Fields::default()).unwrap();
@@ -860,6 +947,7 @@ mod tests {
             l_hi: f64::INFINITY,
             l_split: None,
             l_lo: 1.05 * h / q_s,
+            l_merge: None,
             q_t_max: 1.0,
         };
         let (r, _, st) = remesh(&s, &p, &Fields::default()).expect("something to do");
@@ -910,6 +998,7 @@ mod tests {
             l_hi: f64::INFINITY,
             l_split: None,
             l_lo: 0.0,
+            l_merge: None,
             q_t_max: f64::INFINITY,
         };
         let (r, _, st) = remesh(&s, &p, &Fields::default()).expect("the tip to remove");

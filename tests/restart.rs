@@ -299,7 +299,10 @@ fn a_non_finite_header_value_is_refused_by_name() {
         std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     )
     .unwrap();
-    let mut p = fds_gpu::mesh::remesh::RemeshParams::from_initial(&run.surface);
+    let mut p = fds_gpu::mesh::remesh::RemeshParams::from_initial(
+        &run.surface,
+        fds_gpu::mesh::remesh::LO_FRACTION,
+    );
     p.q_t_max = f64::INFINITY;
     run.remesh = Some(p);
     let err = run.checkpoint().unwrap_err().to_string();

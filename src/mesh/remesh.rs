@@ -61,9 +61,10 @@ pub struct RemeshParams {
 
 impl RemeshParams {
     /// Thresholds from the initial mesh: l_hi = 1.5 max h_T, l_split = l_hi /
-    /// SPLIT_HYSTERESIS, l_lo = min(LO_FRACTION · min h_T, l_split / (2 SPLIT_HYSTERESIS²)),
+    /// SPLIT_HYSTERESIS, l_lo = min(lo_fraction · min h_T, l_split / (2 SPLIT_HYSTERESIS²)),
     /// l_merge = l_lo · SPLIT_HYSTERESIS, so the remeshed surface keeps q_S ≤ l_hi/l_lo
-    /// (1.5 q_S(0) on meshes with q_S(0) ≥ 1.78, such as the bunny's). A split's children
+    /// (3 q_S(0) at the default [`LO_FRACTION`] ½; 1.5 q_S(0) at the bunny's 1, whose
+    /// q_S(0) ≥ 1.78). A split's children
     /// have h_T ≥ l_split/2 (the half edge or the longer other edge of the split triangle),
     /// above l_merge: a split is never merged back in the next event. No flips
     /// (q_t_max = ∞): a flip re-covers a curved region by projection, and the discrete curvature of the new triangles jumps
@@ -72,11 +73,11 @@ impl RemeshParams {
     /// (any or only nearly flat pairs) blew up at τ → 0 by t = 0.044, the run without them
     /// reached t = 0.053 (measured, docs/results/adaptive.md). Flips stay available with a
     /// q_t_max below f64::MAX.
-    pub fn from_initial(surface: &Surface) -> Self {
+    pub fn from_initial(surface: &Surface, lo_fraction: f64) -> Self {
         let (h_max, q_s, _) = surface.edge_stats();
         let h_min = h_max / q_s;
         let l_split = 1.5 * h_max / SPLIT_HYSTERESIS;
-        let l_lo = (LO_FRACTION * h_min).min(l_split / (2.0 * SPLIT_HYSTERESIS.powi(2)));
+        let l_lo = (lo_fraction * h_min).min(l_split / (2.0 * SPLIT_HYSTERESIS.powi(2)));
         Self {
             l_hi: 1.5 * h_max,
             l_split: Some(l_split),
@@ -95,14 +96,17 @@ impl RemeshParams {
 /// one event (docs/results/adaptive.md).
 pub const SPLIT_HYSTERESIS: f64 = 1.1;
 
-/// l_lo / min h_T(0), at most (see [`RemeshParams::from_initial`]). The splits alone let the
-/// triangle count grow where the flow stretches the surface, while the triangles it
-/// compresses (the area is conserved, so some must shrink) waited for l_lo = ½ min h_T(0):
-/// bunny:5k to T = 1.4 went from 4,984 to 9,844 triangles with 2,450 splits and 20
-/// collapses, and the factorization, 73 % of the run, grew with them
-/// (docs/results/adaptive.md). At 1 a triangle is merged once it is smaller than the
-/// initial mesh's smallest.
-pub const LO_FRACTION: f64 = 1.0;
+/// The default l_lo / min h_T(0) (see [`RemeshParams::from_initial`]); scenes may set their
+/// own (`SceneDefaults::remesh_lo_fraction`). With ½ the splits alone let the triangle count
+/// grow where the flow stretches the surface, while the triangles it compresses (the area
+/// is conserved, so some must shrink) were merged only at ½ min h_T(0): bunny:5k to T = 1.4
+/// went from 4,984 to 9,844 triangles with 2,450 splits and 20 collapses, and the
+/// factorization grew with them; the bunny scene merges at min h_T(0). It is not the
+/// default because a merge re-covers the curved surface by projection, an O(h^{k+1})
+/// change that is large on coarse meshes: on perturbed-sphere:1 (80 triangles) a merge at
+/// min h_T(0) moved E_total by −2.7 % and the next adaptive BDF2 step raised it by 9 % at
+/// any τ (measured; `tests/restart.rs` runs that case).
+pub const LO_FRACTION: f64 = 0.5;
 
 /// What one remeshing pass did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -895,22 +899,25 @@ mod tests {
         );
     }
 
-    /// The thresholds of a mesh: q_S ≤ 1.5 q_S(0) for the bunny (q_S(0) ≥ 1.78), and a
-    /// split's children (h_T ≥ l_split/2) lie above l_merge on every mesh.
+    /// The thresholds of a mesh: q_S ≤ 1.5 q_S(0)/lo_fraction where q_S(0) ≥ 1.78 (the
+    /// bunny), and a split's children (h_T ≥ l_split/2) lie above l_merge on every mesh.
     #[test]
     fn initial_thresholds() {
         for mesh in ["bunny:1500", "sphere:2", "perturbed-sphere:1"] {
             let (s, _) = crate::mesh::load::load_surface(mesh, 2).unwrap();
             let (h, q_s, _) = s.edge_stats();
-            let p = RemeshParams::from_initial(&s);
-            let (l_split, l_merge) = (p.l_split.unwrap(), p.l_merge.unwrap());
-            assert!(l_split / 2.0 > l_merge, "{mesh}: {p:?}");
-            assert!(p.l_lo <= h / q_s * (1.0 + 1e-12), "{mesh}: {p:?}");
-            if q_s >= 1.78 {
-                assert!(
-                    (p.l_hi / p.l_lo - 1.5 * q_s).abs() < 1e-9 * q_s,
-                    "{mesh}: {p:?}"
-                );
+            for lo in [LO_FRACTION, 1.0] {
+                let p = RemeshParams::from_initial(&s, lo);
+                let (l_split, l_merge) = (p.l_split.unwrap(), p.l_merge.unwrap());
+                assert!(l_split / 2.0 > l_merge, "{mesh}: {p:?}");
+                assert!(p.l_lo <= lo * h / q_s * (1.0 + 1e-12), "{mesh}: {p:?}");
+                if q_s >= 1.78 {
+                    let bound = 1.5 * q_s / lo;
+                    assert!(
+                        (p.l_hi / p.l_lo - bound).abs() < 1e-9 * q_s,
+                        "{mesh}: {p:?}"
+                    );
+                }
             }
         }
     }

@@ -252,9 +252,12 @@ impl Run {
         let mut diag0 =
             diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
         diag0.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
-        let remesh = config
-            .remesh
-            .then(|| crate::mesh::remesh::RemeshParams::from_initial(&surface));
+        let remesh = config.remesh.then(|| {
+            crate::mesh::remesh::RemeshParams::from_initial(
+                &surface,
+                config.scenario.defaults().remesh_lo_fraction,
+            )
+        });
         stepper.targets = targets(&config, &diag0);
         let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
             path: config.out.display().to_string(),

@@ -44,6 +44,8 @@ pub struct SceneDefaults {
     /// The energy law of rate-form runs (adaptive, bdf2 or `--mesh-diffusivity`) without
     /// `--energy-law` (method §10); runs with the paper's (K) take `scheme`.
     pub rate_form_energy_law: crate::run::config::EnergyLaw,
+    /// Remeshing's l_lo / min h_T(0) (`mesh::remesh::RemeshParams::from_initial`).
+    pub remesh_lo_fraction: f64,
 }
 
 impl Scene {
@@ -82,6 +84,7 @@ impl Scene {
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
                 rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
+                remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
@@ -94,6 +97,7 @@ impl Scene {
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
                 rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
+                remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
             },
             // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
@@ -124,6 +128,11 @@ impl Scene {
                 // bunny:500 in step 2 at τ = 1e−5 (+1.6 % against a bound of 0.5 %), which the
                 // scheme law passes: fixed-τ runs of the paper's (K) keep `scheme`.
                 rate_form_energy_law: crate::run::config::EnergyLaw::Surface,
+                // The flow compresses triangles as it stretches others (the area is
+                // conserved); merging them once they are below min h_T(0) held bunny:5k at
+                // 5,624 triangles at t = 0.2 instead of 6,476 (9,844 at T = 1.4), q_S ≤ 2.94,
+                // with the same steps and energies (measured, docs/results/adaptive.md).
+                remesh_lo_fraction: 1.0,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
@@ -136,6 +145,7 @@ impl Scene {
                 lift: crate::mesh::Lifting::Flat,
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
                 rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
+                remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
             },
         }
     }

@@ -634,17 +634,19 @@ pub fn remesh(
     // Split only once some edge passed l_hi, then down to l_split (hysteresis); collapse
     // only once some h_T fell below l_lo, then up to l_merge. The tests walk the triangles'
     // edges: no edge map is built on the steps without an event.
-    let h_t = |t: &[usize; 3]| {
-        (0..3)
+    // One walk for both tests: the largest and the smallest h_T.
+    let (h_lo, h_hi) = w.tris.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), t| {
+        let h = (0..3)
             .map(|e| w.edge_len(t[e], t[(e + 1) % 3]))
-            .fold(0.0, f64::max)
-    };
+            .fold(0.0, f64::max);
+        (lo.min(h), hi.max(h))
+    });
     let l_split = match params.l_split {
-        Some(l) if w.tris.iter().any(|t| h_t(t) > params.l_hi) => l.min(params.l_hi),
+        Some(l) if h_hi > params.l_hi => l.min(params.l_hi),
         _ => params.l_hi,
     };
     let l_merge = match params.l_merge {
-        Some(l) if w.tris.iter().any(|t| h_t(t) < params.l_lo) => l.max(params.l_lo),
+        Some(l) if h_lo < params.l_lo => l.max(params.l_lo),
         _ => params.l_lo,
     };
     for _ in 0..4 {

@@ -188,6 +188,82 @@ fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Resu
     }
 }
 
+/// The surface a checkpoint's state lives on: the mesh file lifted as `config` says, with
+/// the checkpoint's own triangulation when it remeshed (numbered as when it was written),
+/// and its nodes.
+fn checkpoint_surface(
+    config: &RunConfig,
+    ck: &checkpoint::Checkpoint,
+    path: &std::path::Path,
+) -> Result<Surface, RunError> {
+    let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
+    if let Some(tris) = &ck.triangles {
+        surface = surface.with_triangles(tris.clone(), &ck.nodes);
+    }
+    if surface.velocity.n_nodes != ck.nodes.len() {
+        return Err(checkpoint::CheckpointError::Invalid {
+            path: path.display().to_string(),
+            msg: format!(
+                "its triangulation has {} P_k nodes, its state {}",
+                surface.velocity.n_nodes,
+                ck.nodes.len()
+            ),
+        }
+        .into());
+    }
+    surface.nodes.clone_from(&ck.nodes);
+    Ok(surface)
+}
+
+/// The drift correction's targets of a run from checkpoint `ck`: those it stored, else the
+/// initial area and volume.
+fn checkpoint_targets(
+    config: &RunConfig,
+    ck: &checkpoint::Checkpoint,
+) -> Option<crate::scheme::step::InvariantTargets> {
+    match ck.targets {
+        Some((area, volume)) => Some(crate::scheme::step::InvariantTargets { area, volume })
+            .filter(|_| config.hold_invariants),
+        None => targets(config, &ck.diag0),
+    }
+}
+
+/// The diagnostics of `state` on `surface`, with the surface's own E_H where the energy law
+/// checks it.
+fn state_diagnostics(
+    config: &RunConfig,
+    surface: &Surface,
+    re_el: &ReferenceElement,
+    state: &State,
+) -> Result<Diagnostics, RunError> {
+    let mut d =
+        diagnostics(surface, re_el, state, config.re, config.be).map_err(StepError::from)?;
+    d.e_helfrich_surface = surface_energy(config, surface, re_el)?;
+    Ok(d)
+}
+
+/// The outputs a run that starts in `config.out` opens: config.toml, a new diagnostics.csv
+/// and the frame series.
+fn open_outputs(config: &RunConfig) -> Result<(CsvWriter, Frames), RunError> {
+    let text = toml::to_string(config).map_err(|e| RunError::OutDir {
+        path: config.out.display().to_string(),
+        msg: e.to_string(),
+    })?;
+    crate::io::atomic::write_atomic(&config.out.join("config.toml"), text.as_bytes())?;
+    let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
+    Ok((csv, Frames::new(&config.out, config.vtu)))
+}
+
+/// The measured stability cap on τ for `config` on `surface` (method §10).
+fn stability_cap(config: &RunConfig, surface: &Surface) -> f64 {
+    controller::stability_tau_max_for(
+        config.time_scheme,
+        config.re,
+        config.be,
+        surface.mesh_size(),
+    )
+}
+
 impl Run {
     /// Sets up a new run in `config.out` (created; must be empty of a previous run).
     pub fn new(config: RunConfig, interrupt: Arc<AtomicBool>) -> Result<Self, RunError> {
@@ -249,9 +325,7 @@ impl Run {
                 config.relax
             ));
         }
-        let mut diag0 =
-            diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
-        diag0.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
+        let diag0 = state_diagnostics(&config, &surface, &re_el, &state)?;
         let remesh = config.remesh.then(|| {
             crate::mesh::remesh::RemeshParams::from_initial(
                 &surface,
@@ -259,19 +333,8 @@ impl Run {
             )
         });
         stepper.targets = targets(&config, &diag0);
-        let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
-            path: config.out.display().to_string(),
-            msg: e.to_string(),
-        })?;
-        crate::io::atomic::write_atomic(&config.out.join("config.toml"), text.as_bytes())?;
-        let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
-        let frames = Frames::new(&config.out, config.vtu);
-        let tau_cap = controller::stability_tau_max_for(
-            config.time_scheme,
-            config.re,
-            config.be,
-            surface.mesh_size(),
-        );
+        let (csv, frames) = open_outputs(&config)?;
+        let tau_cap = stability_cap(&config, &surface);
         if config.adaptive && config.tau_max <= 0.0 {
             notices.push(format!(
                 "adaptive τ capped at {tau_cap:.3e} = {:.3} h³ (h = {:.4}, the measured stability \
@@ -292,7 +355,7 @@ impl Run {
                 surface.mesh_size()
             ));
         }
-        let mut run = Self {
+        let run = Self {
             remesh,
             nodes0: surface.nodes.clone(),
             surface,
@@ -319,22 +382,7 @@ impl Run {
             notices,
             backend,
         };
-        let (div0, _) =
-            divergence_error(&run.surface, &run.re_el, &run.state.u).map_err(StepError::from)?;
-        run.write_row(
-            &StepReport {
-                div_error: div0,
-                ..Default::default()
-            },
-            &guard::Checked {
-                est: Default::default(),
-                bound: 0.0,
-                est_seconds: 0.0,
-            },
-            &RemeshEvent::default(),
-        )?;
-        run.write_frame()?;
-        Ok(run)
+        run.started_output()
     }
 
     /// Sets up a run in `config.out` that continues the state of another run's checkpoint
@@ -352,31 +400,12 @@ impl Run {
         let path = checkpoint::locate(start);
         let ck = checkpoint::read(&path)?;
         same_problem(&ck.config, &config, &path)?;
-        let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
-        if let Some(tris) = &ck.triangles {
-            surface = surface.with_triangles(tris.clone(), &ck.nodes);
-        }
-        if surface.velocity.n_nodes != ck.nodes.len() {
-            return Err(checkpoint::CheckpointError::Invalid {
-                path: path.display().to_string(),
-                msg: format!(
-                    "its triangulation has {} P_k nodes, its state {}",
-                    surface.velocity.n_nodes,
-                    ck.nodes.len()
-                ),
-            }
-            .into());
-        }
-        surface.nodes = ck.nodes.clone();
+        let surface = checkpoint_surface(&config, &ck, &path)?;
         output::prepare_dir(&config.out)?;
         let params = config.step_params();
         let re_el = ReferenceElement::new(config.order);
         let (mut stepper, backend, mut notices) = machinery(&config, &surface, params)?;
-        stepper.targets = match ck.targets {
-            Some((area, volume)) => Some(crate::scheme::step::InvariantTargets { area, volume })
-                .filter(|_| config.hold_invariants),
-            None => targets(&config, &ck.diag0),
-        };
+        stepper.targets = checkpoint_targets(&config, &ck);
         let ck_step = ck.state.step;
         let mut state = ck.state;
         state.step = 0;
@@ -386,28 +415,15 @@ impl Run {
             state.y_prev.clear();
             state.u_prev2.clear();
         }
-        let mut diag =
-            diagnostics(&surface, &re_el, &state, config.re, config.be).map_err(StepError::from)?;
-        diag.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
+        let diag = state_diagnostics(&config, &surface, &re_el, &state)?;
         let d0 = ck.diag0;
-        let text = toml::to_string(&config).map_err(|e| RunError::OutDir {
-            path: config.out.display().to_string(),
-            msg: e.to_string(),
-        })?;
-        crate::io::atomic::write_atomic(&config.out.join("config.toml"), text.as_bytes())?;
-        let csv = CsvWriter::create(&config.out.join("diagnostics.csv"))?;
-        let frames = Frames::new(&config.out, config.vtu);
+        let (csv, frames) = open_outputs(&config)?;
         // The cap is the scene's at S⁰ (h of the initial triangulation, as the run that
         // wrote the checkpoint had it).
         let tau_cap = if ck.control.tau_cap > 0.0 {
             ck.control.tau_cap
         } else {
-            controller::stability_tau_max_for(
-                config.time_scheme,
-                config.re,
-                config.be,
-                surface.mesh_size(),
-            )
+            stability_cap(&config, &surface)
         };
         notices.push(format!(
             "continuing the state of {} at t = {} (step {} of that run)",
@@ -415,7 +431,7 @@ impl Run {
             state.t,
             ck_step
         ));
-        let mut run = Self {
+        let run = Self {
             remesh: ck.remesh.filter(|_| config.remesh),
             nodes0: ck.nodes0,
             surface,
@@ -450,22 +466,7 @@ impl Run {
             notices,
             backend,
         };
-        let (div0, _) =
-            divergence_error(&run.surface, &run.re_el, &run.state.u).map_err(StepError::from)?;
-        run.write_row(
-            &StepReport {
-                div_error: div0,
-                ..Default::default()
-            },
-            &guard::Checked {
-                est: Default::default(),
-                bound: 0.0,
-                est_seconds: 0.0,
-            },
-            &RemeshEvent::default(),
-        )?;
-        run.write_frame()?;
-        Ok(run)
+        run.started_output()
     }
 
     /// Resumes from the checkpoint in `dir`, optionally with a new end time.
@@ -494,35 +495,13 @@ impl Run {
             config.t_end = t;
             config.steps = steps as usize;
         }
-        let (mut surface, _) = load_surface_lifted(&config.mesh, config.order, config.lift)?;
-        if let Some(tris) = &ck.triangles {
-            // A remeshed run: its own triangulation, numbered as when it was written.
-            surface = surface.with_triangles(tris.clone(), &ck.nodes);
-            if surface.velocity.n_nodes != ck.nodes.len() {
-                return Err(checkpoint::CheckpointError::Invalid {
-                    path: dir.join(checkpoint::FILE).display().to_string(),
-                    msg: format!(
-                        "its triangulation has {} P_k nodes, its state {}",
-                        surface.velocity.n_nodes,
-                        ck.nodes.len()
-                    ),
-                }
-                .into());
-            }
-        }
-        surface.nodes = ck.nodes.clone();
+        let surface = checkpoint_surface(&config, &ck, &dir.join(checkpoint::FILE))?;
         let params = config.step_params();
         let re_el = ReferenceElement::new(config.order);
         let (mut stepper, backend, notices) = machinery(&config, &surface, params)?;
         stepper.params.tau = ck.tau;
-        stepper.targets = match ck.targets {
-            Some((area, volume)) => Some(crate::scheme::step::InvariantTargets { area, volume })
-                .filter(|_| config.hold_invariants),
-            None => targets(&config, &ck.diag0),
-        };
-        let mut diag = diagnostics(&surface, &re_el, &ck.state, config.re, config.be)
-            .map_err(StepError::from)?;
-        diag.e_helfrich_surface = surface_energy(&config, &surface, &re_el)?;
+        stepper.targets = checkpoint_targets(&config, &ck);
+        let diag = state_diagnostics(&config, &surface, &re_el, &ck.state)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
         let frames = Frames::resume(dir, config.vtu, ck.state.t)?;
         Ok(Self {
@@ -545,6 +524,27 @@ impl Run {
             notices,
             backend,
         })
+    }
+
+    /// The first row of diagnostics.csv and the first frame of a run that starts (at t = 0
+    /// or from `--start`'s state).
+    fn started_output(mut self) -> Result<Self, RunError> {
+        let (div0, _) =
+            divergence_error(&self.surface, &self.re_el, &self.state.u).map_err(StepError::from)?;
+        self.write_row(
+            &StepReport {
+                div_error: div0,
+                ..Default::default()
+            },
+            &guard::Checked {
+                est: Default::default(),
+                bound: 0.0,
+                est_seconds: 0.0,
+            },
+            &RemeshEvent::default(),
+        )?;
+        self.write_frame()?;
+        Ok(self)
     }
 
     fn write_row(

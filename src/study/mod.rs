@@ -137,11 +137,12 @@ fn start_time(base: &RunOptions) -> Result<f64, RunError> {
     }
 }
 
-/// The time from the study's start ([`start_time`]) to `t_end`, which must be after it.
-fn time_span(base: &RunOptions, t_end: f64) -> Result<f64, RunError> {
+/// The study's start t₀ ([`start_time`]) and the time from it to `t_end`, which must be
+/// after it.
+fn time_span(base: &RunOptions, t_end: f64) -> Result<(f64, f64), RunError> {
     let t0 = start_time(base)?;
     if t_end.is_finite() && t_end > t0 {
-        Ok(t_end - t0)
+        Ok((t0, t_end - t0))
     } else {
         Err(RunError::Config(crate::run::ConfigError::Invalid {
             name: "t-end",

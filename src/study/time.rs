@@ -80,7 +80,7 @@ pub fn time_convergence(
         wall: f64,
     }
     let (t_end, taus) = (study.t_end, study.taus);
-    let span = super::time_span(&study.base, t_end)?;
+    let (_, span) = super::time_span(&study.base, t_end)?;
     let element = crate::fe::geometry::ReferenceElement::new(study.order);
     let mut finals = Vec::new();
     // Nodal normals of the reference's final surface (the last run), for the shape error.

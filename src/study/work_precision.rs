@@ -2,7 +2,7 @@
 //! controller, each run measured at T against one fine fixed-τ reference
 //! (`work_precision.csv`, `work_precision.png`).
 
-use super::{reused_or, run_state, run_with_state, start_time, time_span};
+use super::{reused_or, run_state, run_with_state, time_span};
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{RunError, RunOptions};
 use crate::scheme::step::TimeScheme;
@@ -139,7 +139,7 @@ pub fn work_precision(
     interrupt: Arc<AtomicBool>,
 ) -> Result<Vec<WorkRow>, RunError> {
     let t_end = study.t_end;
-    let span = time_span(&study.base, t_end)?;
+    let (t0, span) = time_span(&study.base, t_end)?;
     let schemes: &[TimeScheme] = if study.schemes.is_empty() {
         &[TimeScheme::Bdf1]
     } else {
@@ -293,7 +293,7 @@ pub fn work_precision(
             max_d_area: s.e_area,
         });
     }
-    write_work_precision(out, study, &reference.what, &rows, &failed)?;
+    write_work_precision(out, study, t0, &reference.what, &rows, &failed)?;
     Ok(rows)
 }
 
@@ -399,16 +399,13 @@ fn extrapolated_reference(
 fn write_work_precision(
     out: &Path,
     study: &WorkPrecision,
+    t0: f64,
     reference: &str,
     rows: &[WorkRow],
     failed: &[String],
 ) -> Result<(), RunError> {
     let start = match &study.base.start {
-        Some(p) => format!(
-            " from the state of {} at t = {}",
-            p.display(),
-            start_time(&study.base)?
-        ),
+        Some(p) => format!(" from the state of {} at t = {t0}", p.display()),
         None => String::new(),
     };
     let mut text = format!(

@@ -67,7 +67,7 @@ static void command(int op, int key, int arg) {
 /* JOB = -1 then, when that succeeded, JOB = 1 (the analysis); the same on every rank, the
  * pattern given on the host only (the other ranks pass 0 and NULL). */
 static void init_and_analyse(fds_mumps *m, int ordering, int n, long long nnz, int *irn,
-                             int *jcn) {
+                             int *jcn, int *perm_in) {
   m->id.job = -1;
   m->id.par = 1;
   m->id.sym = 0;
@@ -84,22 +84,29 @@ static void init_and_analyse(fds_mumps *m, int ordering, int n, long long nnz, i
   m->id.nnz = nnz;
   m->id.irn = irn;
   m->id.jcn = jcn;
+  /* A given ordering (PERM_IN, 1-based pivot positions; host only): ICNTL(7) = 1. */
+  if (perm_in) {
+    m->id.ICNTL(7) = 1;
+    m->id.perm_in = perm_in;
+  }
   m->id.job = 1;
   dmumps_c(&m->id);
 }
 
 /* Initializes an instance and runs the analysis of the pattern (1-based coordinates,
- * unsymmetric, assembled). `ordering` is ICNTL(7) (7 = automatic choice). Returns NULL when
- * out of memory; otherwise *info receives INFOG(1) (0 = success) and *info2 INFOG(2). */
-void *fds_mumps_analyse(int n, long long nnz, int *irn, int *jcn, int ordering, int *info,
-                        int *info2) {
+ * unsymmetric, assembled). `ordering` is ICNTL(7) (7 = automatic choice), used when perm_in
+ * is NULL; otherwise perm_in (n entries) is the pivot order, and must live through the call.
+ * Returns NULL when out of memory; otherwise *info receives INFOG(1) (0 = success) and
+ * *info2 INFOG(2). */
+void *fds_mumps_analyse(int n, long long nnz, int *irn, int *jcn, int ordering, int *perm_in,
+                        int *info, int *info2) {
   fds_mumps *m = (fds_mumps *)calloc(1, sizeof(fds_mumps));
   if (!m) return NULL;
 #ifdef FDS_MPI
   m->key = next_key++;
 #endif
   command(OP_ANALYSE, m->key, ordering);
-  init_and_analyse(m, ordering, n, nnz, irn, jcn);
+  init_and_analyse(m, ordering, n, nnz, irn, jcn, perm_in);
   *info = m->id.INFOG(1);
   *info2 = m->id.INFOG(2);
   return m;
@@ -201,7 +208,7 @@ int fds_mpi_serve(void) {
       if (!m) MPI_Abort(MPI_COMM_WORLD, 2);
       m->key = key;
       twins[key] = m;
-      init_and_analyse(m, c[2], 0, 0, NULL, NULL);
+      init_and_analyse(m, c[2], 0, 0, NULL, NULL, NULL);
       continue;
     }
     fds_mumps *m = key < cap ? twins[key] : NULL;

@@ -206,6 +206,17 @@ fn every_backend_solves_random_saddle_matrices() {
             if let Some(f) = st.fill {
                 assert!(f >= v.len() / 2, "{kind}: fill {f} below nnz/2");
             }
+            // `mumps` factors in the METIS order it is given (INFOG(7) = 1), `mumps-pord` in
+            // PORD's (4).
+            #[cfg(fds_mumps)]
+            if let Some(m) = st.mumps {
+                let want = if kind == SolverKind::Mumps { 1 } else { 4 };
+                assert_eq!(
+                    m.ordering, want,
+                    "{kind}: MUMPS used ordering {}",
+                    m.ordering
+                );
+            }
             // Refactoring new values on the same pattern works too.
             let v2: Vec<f64> = v.iter().map(|x| 1.5 * x).collect();
             be.factor(&v2).expect("second numeric");

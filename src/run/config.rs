@@ -218,8 +218,8 @@ pub struct RunOptions {
     /// stepping. `--steps` counts from the checkpoint's t; ΔA, ΔV stay relative to t = 0.
     #[arg(long, value_name = "DIR")]
     pub start: Option<PathBuf>,
-    /// Linear solver: auto (MUMPS where built with it, else faer), mumps, faer, faer-amd,
-    /// faer-metis, umfpack, umfpack-amd.
+    /// Linear solver: auto (MUMPS where built with it, else faer), mumps, mumps-pord, faer,
+    /// faer-amd, faer-metis, umfpack, umfpack-amd.
     #[arg(long, value_parser = solver_kind)]
     pub solver: Option<crate::solve::SolverKind>,
     /// Reuse the last LU as GMRES preconditioner across steps: on or off (default off).
@@ -644,7 +644,7 @@ impl RunOptions {
                         why: format!(
                             "this build does not include it (cargo feature '{}'{})",
                             kind.feature().unwrap_or("?"),
-                            if kind == crate::solve::SolverKind::Mumps {
+                            if kind.feature() == Some("mumps") {
                                 " and the system's libmumps-seq-dev"
                             } else {
                                 ""

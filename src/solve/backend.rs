@@ -22,15 +22,20 @@ pub enum SolverKind {
     /// UMFPACK with its default ordering, AMD on the symmetric strategy (`umfpack-amd`;
     /// cargo feature `umfpack`).
     UmfpackAmd,
-    /// MUMPS, multifrontal LU on the ordering of A + Aᵀ with threshold pivoting (`mumps`;
-    /// cargo feature `mumps`, on by default, and the system's libmumps-seq-dev).
+    /// MUMPS, multifrontal LU with threshold pivoting, in a METIS nested-dissection order
+    /// of A + Aᵀ (`mumps`; cargo feature `mumps`, on by default, and the system's
+    /// libmumps-seq-dev).
     Mumps,
+    /// MUMPS in its own PORD order of A + Aᵀ (`mumps-pord`; the default until METIS, kept
+    /// to compare orderings).
+    MumpsPord,
 }
 
 impl SolverKind {
     /// Every known kind, in the order messages list them.
-    pub const ALL: [SolverKind; 6] = [
+    pub const ALL: [SolverKind; 7] = [
         Self::Mumps,
+        Self::MumpsPord,
         Self::Faer,
         Self::FaerAmd,
         Self::FaerMetis,
@@ -47,6 +52,7 @@ impl SolverKind {
             Self::Umfpack => "umfpack",
             Self::UmfpackAmd => "umfpack-amd",
             Self::Mumps => "mumps",
+            Self::MumpsPord => "mumps-pord",
         }
     }
 
@@ -55,7 +61,7 @@ impl SolverKind {
         match self {
             Self::Faer | Self::FaerAmd | Self::FaerMetis => None,
             Self::Umfpack | Self::UmfpackAmd => Some("umfpack"),
-            Self::Mumps => Some("mumps"),
+            Self::Mumps | Self::MumpsPord => Some("mumps"),
         }
     }
 
@@ -64,7 +70,7 @@ impl SolverKind {
     pub fn is_available(self) -> bool {
         match self {
             Self::Umfpack | Self::UmfpackAmd => cfg!(feature = "umfpack"),
-            Self::Mumps => cfg!(fds_mumps),
+            Self::Mumps | Self::MumpsPord => cfg!(fds_mumps),
             _ => true,
         }
     }
@@ -89,7 +95,7 @@ impl SolverKind {
             Self::Faer => Some(FaerOrdering::Colamd),
             Self::FaerAmd => Some(FaerOrdering::Amd),
             Self::FaerMetis => Some(FaerOrdering::Metis),
-            Self::Umfpack | Self::UmfpackAmd | Self::Mumps => None,
+            Self::Umfpack | Self::UmfpackAmd | Self::Mumps | Self::MumpsPord => None,
         }
     }
 }
@@ -208,11 +214,14 @@ impl SolverBackend {
                 inner: Inner::Faer(Box::new(LuSolver::with_ordering(structure, o)?)),
             });
         }
-        if kind == SolverKind::Mumps {
+        if matches!(kind, SolverKind::Mumps | SolverKind::MumpsPord) {
             #[cfg(fds_mumps)]
             return Ok(Self {
                 kind,
-                inner: Inner::Mumps(Box::new(super::mumps::MumpsSolver::new(structure)?)),
+                inner: Inner::Mumps(Box::new(super::mumps::MumpsSolver::with_ordering(
+                    structure,
+                    kind == SolverKind::Mumps,
+                )?)),
             });
             #[cfg(not(fds_mumps))]
             return Err(SolveError::Unavailable {

@@ -171,10 +171,22 @@ fn symmetric_graph(
     Ok((xadj, adj))
 }
 
-/// METIS nested dissection of the graph of A + Aᵀ: (fwd, inv) with fwd[new] = old.
+/// METIS nested dissection of the graph of A + Aᵀ of a pattern: inv[old] = new.
+/// `separators` is METIS_OPTION_NSEPS.
+pub(crate) fn metis_inverse_order(
+    a: SymbolicSparseColMatRef<'_, usize>,
+    separators: i32,
+) -> Result<Vec<usize>, SolveError> {
+    let (at, _) = transpose_map(a);
+    Ok(metis_order(a, at.as_ref(), Some(separators))?.1)
+}
+
+/// METIS nested dissection of the graph of A + Aᵀ: (fwd, inv) with fwd[new] = old;
+/// `separators`: METIS_OPTION_NSEPS (`None`: METIS's default).
 fn metis_order(
     a: SymbolicSparseColMatRef<'_, usize>,
     at: SymbolicSparseColMatRef<'_, usize>,
+    separators: Option<i32>,
 ) -> Result<(Vec<usize>, Vec<usize>), SolveError> {
     let n = a.ncols();
     let (mut xadj, mut adj) = symmetric_graph(a, at)?;
@@ -185,6 +197,9 @@ fn metis_order(
     // SAFETY: METIS_SetDefaultOptions fills exactly METIS_NOPTIONS entries.
     unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
     options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
+    if let Some(v) = separators {
+        options[metis_sys::moptions_et_METIS_OPTION_NSEPS as usize] = v;
+    }
     // SAFETY: xadj has n + 1 entries, adj xadj[n] entries all in 0..n, perm and iperm n
     // entries each; METIS reads the graph and writes only perm and iperm. A null vertex
     // weight array means unit weights.
@@ -260,7 +275,7 @@ impl LuSolver {
                 .map_err(|e| SolveError::Symbolic(format!("AMD: {e:?}")))?;
                 (f, i)
             }
-            FaerOrdering::Metis => metis_order(a, at)?,
+            FaerOrdering::Metis => metis_order(a, at, None)?,
         };
         let col_perm = PermRef::new_checked(&col_perm_fwd, &col_perm_inv, n);
 

@@ -23,6 +23,7 @@ extern "C" {
         irn: *mut c_int,
         jcn: *mut c_int,
         ordering: c_int,
+        perm_in: *mut c_int,
         info: *mut c_int,
         info2: *mut c_int,
     ) -> *mut c_void;
@@ -51,16 +52,27 @@ extern "C" {
 /// MPI_THREAD_SERIALIZED contract).
 static MUMPS_LOCK: Mutex<()> = Mutex::new(());
 
-/// ICNTL(7) = 4: PORD, MUMPS's own nested-dissection/minimum-degree hybrid.
+/// ICNTL(7) = 4: PORD, MUMPS's own nested-dissection/minimum-degree hybrid; used only when
+/// the METIS ordering below cannot be computed (a pattern too large for 32-bit indices).
 ///
 /// Not the automatic choice (ICNTL(7) = 7), which picks SCOTCH on Debian's build: SCOTCH's
 /// orderings draw on a time-seeded random generator, so two runs of one command got
 /// different orderings and differed in round-off (perturbed-sphere:2, k = 3: E_kin to 1e−15,
 /// ΔA to 1e−10 relative; `scripts/acceptance-runs.sh` twice, then
-/// `scripts/compare-diagnostics.py --exact`). PORD is deterministic (bit-identical repeats)
-/// and within 3 % of SCOTCH's factorization time at bunny 5k (4 steps: 5.89 s against
-/// 5.73 s; AMF 9.69 s).
+/// `scripts/compare-diagnostics.py --exact`).
 const ORDERING_PORD: c_int = 4;
+
+/// Separators METIS tries at each bisection of the nested dissection (METIS_OPTION_NSEPS;
+/// METIS's default is 1), keeping the smallest.
+///
+/// Why METIS, given to MUMPS as its ordering (ICNTL(7) = 1, PERM_IN): Debian's MUMPS is
+/// built without METIS, and of the orderings it has, PORD (deterministic) needs 19.45 GFlop
+/// per factorization of bunny:5k's step matrix. METIS's nested dissection of A + Aᵀ (built
+/// from source by `metis-sys`, deterministic: a fixed seed) needs 17.75 GFlop with one
+/// separator per bisection and 16.56 with five (10: 16.47), 15 % below PORD, with 5 % fewer
+/// factor entries (32.6 M against 34.1 M). Measured with `fds-gpu run --scenario bunny --mesh
+/// bunny:5k --steps 10`, summary.json `mumps_factors` (docs/results/solver.md).
+const METIS_SEPARATORS: i32 = 5;
 
 fn mumps_err(what: &str, info1: c_int, info2: c_int) -> SolveError {
     let message = match info1 {
@@ -121,8 +133,16 @@ impl Drop for MumpsSolver {
 }
 
 impl MumpsSolver {
-    /// Analysis (ordering and symbolic factorization) of the pattern.
+    /// Analysis (ordering and symbolic factorization) of the pattern, in a METIS order.
     pub fn new(structure: SymbolicSparseColMat<usize>) -> Result<Self, SolveError> {
+        Self::with_ordering(structure, true)
+    }
+
+    /// Analysis of the pattern in a METIS order (`metis`), else in MUMPS's PORD order.
+    pub fn with_ordering(
+        structure: SymbolicSparseColMat<usize>,
+        metis: bool,
+    ) -> Result<Self, SolveError> {
         let n = structure.nrows();
         let s = structure.as_ref();
         let nnz = s.compute_nnz();
@@ -136,6 +156,13 @@ impl MumpsSolver {
                 jcn.push(j as c_int + 1);
             }
         }
+        // PERM_IN(i) = the (1-based) position of variable i in the pivot order. Should METIS
+        // fail (a graph beyond its 32-bit indices, out of memory), MUMPS orders with PORD.
+        let mut perm_in: Vec<c_int> =
+            match metis.then(|| super::lu::metis_inverse_order(s, METIS_SEPARATORS)) {
+                Some(Ok(inv)) => inv.into_iter().map(|v| v as c_int + 1).collect(),
+                _ => Vec::new(),
+            };
         let (mut info, mut info2) = (0, 0);
         let handle = {
             let _g = MUMPS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
@@ -148,6 +175,11 @@ impl MumpsSolver {
                     irn.as_mut_ptr(),
                     jcn.as_mut_ptr(),
                     ORDERING_PORD,
+                    if perm_in.is_empty() {
+                        std::ptr::null_mut()
+                    } else {
+                        perm_in.as_mut_ptr()
+                    },
                     &mut info,
                     &mut info2,
                 )

@@ -63,16 +63,18 @@ static MUMPS_LOCK: Mutex<()> = Mutex::new(());
 const ORDERING_PORD: c_int = 4;
 
 /// Separators METIS tries at each bisection of the nested dissection (METIS_OPTION_NSEPS;
-/// METIS's default is 1), keeping the smallest.
+/// 1 is METIS's default).
 ///
 /// Why METIS, given to MUMPS as its ordering (ICNTL(7) = 1, PERM_IN): Debian's MUMPS is
 /// built without METIS, and of the orderings it has, PORD (deterministic) needs 19.45 GFlop
 /// per factorization of bunny:5k's step matrix. METIS's nested dissection of A + Aᵀ (built
-/// from source by `metis-sys`, deterministic: a fixed seed) needs 17.75 GFlop with one
-/// separator per bisection and 16.56 with five (10: 16.47), 15 % below PORD, with 5 % fewer
-/// factor entries (32.6 M against 34.1 M). Measured with `fds-gpu run --scenario bunny --mesh
-/// bunny:5k --steps 10`, summary.json `mumps_factors` (docs/results/solver.md).
-const METIS_SEPARATORS: i32 = 5;
+/// from source by `metis-sys`, deterministic: a fixed seed) needs 17.75 GFlop (−9 %) with
+/// 33.4 M factor entries against 34.1 M, and its factorizations took 0.85–1.0 of PORD's time
+/// in four paired runs. Five separators cut the flops to 16.56 GFlop but made the analysis
+/// 2.0 s slower (2.74 s against PORD's 0.71 s), which a remeshing run pays at every event;
+/// one costs 0.2 s (0.94 s). Measured with `fds-gpu run --scenario bunny --mesh bunny:5k
+/// --steps 10 --solver mumps|mumps-pord` and `cargo bench --bench solve` (docs/results/solver.md).
+const METIS_SEPARATORS: i32 = 1;
 
 fn mumps_err(what: &str, info1: c_int, info2: c_int) -> SolveError {
     let message = match info1 {

@@ -413,6 +413,73 @@ fn work_precision_richardson_reference() {
     assert!(csv.contains(fds_gpu::study::WORK_PRECISION_HEADER));
 }
 
+/// The drift correction keeps its rate when τ falls at once (method §10, the horizon
+/// t_c): 20 steps of τ = 1e−2 on perturbed-sphere:1, then 300 steps of τ = 1e−4 from that
+/// checkpoint, with the surface's own energy law (no lag to allow for). Removing the long
+/// steps' deficit within t_c = max(τ_n, τ_{n−1}) = 1e−4 once gave the state an impulse that
+/// did not shrink with τ: E_total rose by 4.3e−4 in the second step (bound 4e−6) and the run
+/// stopped. Now the run completes, and E_total may not rise in any of the 300 steps beyond
+/// the energy law's floor (1e−6 relative), the whole horizon (about 2 × 1e−2, 200 steps) and
+/// its end included.
+#[test]
+fn the_drift_correction_keeps_its_rate_when_tau_falls() {
+    use fds_gpu::run::config::EnergyLaw;
+    use fds_gpu::run::Run;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let flag = || std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let o = |tau: f64, steps: usize, out: &str| RunOptions {
+        mesh_diffusivity: Some(10.0),
+        hold_invariants: Some(true),
+        energy_law: Some(EnergyLaw::Surface),
+        out: Some(dir.path().join(out)),
+        ..opts("perturbed-sphere", "perturbed-sphere:1", tau, steps, true)
+    };
+    let mut long =
+        Run::new(o(1e-2, 20, "long").resolve().expect("config"), flag()).expect("set-up");
+    long.execute(&mut |_| {}).expect("long steps");
+    let opts_short = RunOptions {
+        start: Some(dir.path().join("long")),
+        ..o(1e-4, 300, "short")
+    };
+    let mut short = Run::new(opts_short.resolve().expect("config"), flag()).expect("set-up");
+    let mut energies = vec![long.diag.e_total_law()];
+    let summary = short
+        .execute(&mut |p| energies.push(p.diag.e_total_law()))
+        .expect("short steps");
+    assert_eq!(summary.status, "completed", "{}", summary.status);
+    let csv = std::fs::read_to_string(dir.path().join("short/diagnostics.csv")).expect("csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = header
+        .iter()
+        .position(|h| *h == "lambda")
+        .expect("lambda column");
+    // Row 0 is the start state (λ = 0 there); rows 1.. are the steps.
+    let lambdas: Vec<f64> = lines
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .nth(col)
+                .expect("field")
+                .parse()
+                .expect("number")
+        })
+        .collect();
+    assert_eq!(lambdas.len(), 300);
+    for (n, w) in energies.windows(2).enumerate() {
+        assert!(
+            w[1] <= w[0] * (1.0 + 1e-6),
+            "E_total rose in step {n}: {} -> {}",
+            w[0],
+            w[1]
+        );
+    }
+    // λ is not bounded here: near a sphere Φ_δ is small (method §5), and the step of the
+    // area correction's rate when the horizon reaches τ moves λ from 8.2 to 2.8 and back
+    // within ten steps, while E_total keeps falling.
+    assert!(lambdas.iter().all(|l| l.is_finite()));
+}
+
 /// `--start`: a run that continues another run's checkpoint with the same τ is that run's
 /// trajectory, bit for bit (the whole state, its step history included, carries over); a
 /// continuation of another problem is refused naming the field; a work-precision study from

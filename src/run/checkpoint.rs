@@ -95,6 +95,10 @@ struct Header {
     triangles: Option<Vec<[usize; 3]>>,
     #[serde(default)]
     targets: Option<(f64, f64)>,
+    /// The drift correction's horizon of the last step (0 in checkpoints written before it
+    /// existed: the next step then takes max(τ_n, τ_{n−1})).
+    #[serde(default)]
+    drift_horizon: f64,
 }
 
 /// The fields of the header that serialize as JSON null: the non-finite numbers, and the
@@ -150,6 +154,7 @@ pub fn write(path: &Path, ck: &Checkpoint) -> Result<(), CheckpointError> {
         remesh: ck.remesh,
         triangles: ck.triangles.clone(),
         targets: ck.targets,
+        drift_horizon: ck.state.drift_horizon,
     };
     let json = serde_json::to_vec(&header).map_err(|e| CheckpointError::Invalid {
         path: path.display().to_string(),
@@ -290,6 +295,7 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
             prev_tau2: h.prev_tau2,
             y_prev,
             u_prev2,
+            drift_horizon: h.drift_horizon,
         },
         nodes,
         nodes0,

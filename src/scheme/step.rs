@@ -110,6 +110,34 @@ pub struct State {
     /// u^{n−2} (BDF2 runs only), for the local error estimate's quadratic predictor.
     #[serde(default)]
     pub u_prev2: Vec<Vec3>,
+    /// The drift correction's horizon t_c in the step that produced this state (0 before
+    /// the first step, or without drift correction); see [`drift_horizon`].
+    #[serde(default)]
+    pub drift_horizon: f64,
+}
+
+/// The time t_c over which the drift correction removes the area and volume deficits
+/// (method §10): τ_n + e' with e = t_c^{n−1} − τ_n and e' = e − min(τ_{n−1}/2, e/4), at
+/// least max(τ_n, τ_{n−1}).
+///
+/// The deficit at a step is mostly the last steps' drift. Removing it within
+/// t_c = max(τ_n, τ_{n−1}) keeps it at about (drift rate)·τ: fine while τ changes slowly.
+/// After a sudden fall of τ (a retry after a rejection, a continuation with a smaller τ, a
+/// landing on a frame time) that rule took the deficit left by the long steps out within
+/// the short ones: a correction rate ∝ 1/τ, whose impulse on u does not vanish as τ → 0
+/// (measured: bunny:5k at t = 0.045 continued with τ = 1e−5 after 3.7e−4, E_total +2.2e−3
+/// in the second step at any τ down to 1.5e−11; perturbed-sphere:1 with τ = 1e−4 after
+/// 1e−2, +4.3e−4). Here the horizon's excess over τ shrinks at half the speed of time, and
+/// geometrically once it is below τ. With a drift of rate d the deficit then follows
+/// d·t_c/(1 − ½): the correction's rate stays below 2d while t_c falls and steps by at most
+/// 0.2d per step (a model of the loop, drift d constant, τ 100× smaller). A horizon that
+/// fell with the speed of time would keep the old rate for the old deficit but pile up the
+/// new drift and release it in one step at its end (5d); one that fell at half the speed
+/// to a kink at τ, 1d. At constant τ, or a growing one, t_c is max(τ_n, τ_{n−1}) as before.
+pub fn drift_horizon(tau: f64, state: &State) -> f64 {
+    let e = (state.drift_horizon - tau).max(0.0);
+    tau.max(state.prev_tau)
+        .max(tau + e - (0.5 * state.prev_tau).min(0.25 * e))
 }
 
 impl State {
@@ -120,6 +148,7 @@ impl State {
         self.prev_tau2 = 0.0;
         self.y_prev.clear();
         self.u_prev2.clear();
+        self.drift_horizon = 0.0;
     }
 }
 
@@ -475,7 +504,8 @@ impl Stepper {
             // with a much smaller τ must not ask for deficit/τ (measured: with 1/τ, a rejected
             // step of the perturbed sphere at tol 1e−2 retried down to τ = 5e−10 and E_total
             // went to 1e12).
-            let t_c = self.params.tau.max(state.prev_tau);
+            let t_c = drift_horizon(self.params.tau, state);
+            state.drift_horizon = t_c;
             let (g, vr) = match (coefficients, x_n) {
                 (Some(c), Some(xn)) => self.bdf2_drift_rates(surface, state, c, xn, tg, t_c)?,
                 _ => {

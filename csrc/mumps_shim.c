@@ -91,6 +91,7 @@ static void init_and_analyse(fds_mumps *m, int ordering, int n, long long nnz, i
   }
   m->id.job = 1;
   dmumps_c(&m->id);
+  m->id.perm_in = NULL; /* read by the analysis only; the caller frees it */
 }
 
 /* Initializes an instance and runs the analysis of the pattern (1-based coordinates,

@@ -705,7 +705,7 @@ impl Run {
             ],
         };
         // The drift correction keeps its targets |S⁰|, |Ω⁰|, and the jump is steered back
-        // over the next steps (at the rate jump/max(τ, τ_{n−1})).
+        // over the next steps (at the rate jump/t_c, the drift horizon).
         self.stepper.targets = targets(&self.config, &self.diag0);
         let e = &mut self.extrema;
         e.remesh_events += 1;

@@ -216,7 +216,7 @@ fn scatter_all(
 
 /// The initial area and volume that a step with drift correction steers back to
 /// (method §10): (D) becomes (div_P u, q) = g (1, q) with g = (|S⁰| − |S^n|)/(τ_c |S^n|), and
-/// λ makes ∫ u·ν = (|Ω⁰| − |Ω^n|)/τ_c instead of 0, τ_c = max(τ, τ_{n−1}). Both right-hand sides vanish on the exact
+/// λ makes ∫ u·ν = (|Ω⁰| − |Ω^n|)/τ_c instead of 0, τ_c from [`drift_horizon`]. Both right-hand sides vanish on the exact
 /// flow (it keeps both), so the scheme stays consistent; the O(τ²) drift of a step is
 /// removed by the next instead of accumulating.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -500,10 +500,10 @@ impl Stepper {
         let t0 = Instant::now();
         let mut volume_rate = 0.0;
         if let Some(tg) = self.targets {
-            // Spread over max(τ, τ_{n−1}): the deficit is the last step's drift, and a retry
-            // with a much smaller τ must not ask for deficit/τ (measured: with 1/τ, a rejected
-            // step of the perturbed sphere at tol 1e−2 retried down to τ = 5e−10 and E_total
-            // went to 1e12).
+            // Spread over the horizon t_c ≥ max(τ, τ_{n−1}): the deficit is the last steps'
+            // drift, and a retry with a much smaller τ must not ask for deficit/τ (measured:
+            // with 1/τ, a rejected step of the perturbed sphere at tol 1e−2 retried down to
+            // τ = 5e−10 and E_total went to 1e12); see `drift_horizon` for the steps after.
             let t_c = drift_horizon(self.params.tau, state);
             state.drift_horizon = t_c;
             let (g, vr) = match (coefficients, x_n) {
@@ -696,4 +696,51 @@ pub fn divergence_error(
         .iter()
         .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
     Ok((d2.sqrt(), l1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{drift_horizon, State};
+
+    fn after(tau: f64, prev_tau: f64, horizon: f64) -> f64 {
+        let state = State {
+            prev_tau,
+            drift_horizon: horizon,
+            ..Default::default()
+        };
+        drift_horizon(tau, &state)
+    }
+
+    /// At constant τ the horizon is τ exactly (fixed-τ runs unchanged bit for bit); after a
+    /// fall from 1e−2 to 1e−4 it starts at the long step, falls by τ/2 per step while its
+    /// excess over τ is above 2τ, then geometrically, and is within 1e−12 of τ after 200
+    /// more steps; a growing τ gives max(τ_n, τ_{n−1}).
+    #[test]
+    fn the_horizon_falls_at_half_the_speed_of_time() {
+        let tau = 1e-4;
+        let mut h = after(tau, 0.0, 0.0);
+        assert_eq!(h, tau);
+        for _ in 0..10 {
+            h = after(tau, tau, h);
+            assert_eq!(h, tau);
+        }
+        let mut h = after(tau, 1e-2, 1e-2);
+        assert_eq!(h, 1e-2);
+        let mut n = 0;
+        while h - tau > 4.25 * tau {
+            let next = after(tau, tau, h);
+            assert!(((h - next) - 0.5 * tau).abs() < 1e-15, "{h} -> {next}");
+            h = next;
+            n += 1;
+        }
+        // ⌈(1e−2 − 1e−4 − 4.25e−4)/(τ/2)⌉ = ⌈189.5⌉ = 190 steps of τ/2.
+        assert_eq!(n, 190);
+        for _ in 0..200 {
+            let next = after(tau, tau, h);
+            assert!(next <= h && next >= tau);
+            h = next;
+        }
+        assert!(h - tau < 1e-12 * tau, "{h}");
+        assert_eq!(after(2e-4, 1e-4, 1e-4), 2e-4);
+    }
 }

@@ -52,8 +52,9 @@ extern "C" {
 /// MPI_THREAD_SERIALIZED contract).
 static MUMPS_LOCK: Mutex<()> = Mutex::new(());
 
-/// ICNTL(7) = 4: PORD, MUMPS's own nested-dissection/minimum-degree hybrid; used only when
-/// the METIS ordering below cannot be computed (a pattern too large for 32-bit indices).
+/// ICNTL(7) = 4: PORD, MUMPS's own nested-dissection/minimum-degree hybrid: `--solver
+/// mumps-pord`, and the fallback when the METIS ordering below cannot be computed (METIS
+/// out of memory; the fallback is visible only as `ordering` = 4 in [`MumpsStats`]).
 ///
 /// Not the automatic choice (ICNTL(7) = 7), which picks SCOTCH on Debian's build: SCOTCH's
 /// orderings draw on a time-seeded random generator, so two runs of one command got

@@ -101,11 +101,13 @@ pub const SPLIT_HYSTERESIS: f64 = 1.1;
 /// grow where the flow stretches the surface, while the triangles it compresses (the area
 /// is conserved, so some must shrink) were merged only at ½ min h_T(0): bunny:5k to T = 1.4
 /// went from 4,984 to 9,844 triangles with 2,450 splits and 20 collapses, and the
-/// factorization grew with them; the bunny scene merges at min h_T(0). It is not the
-/// default because a merge re-covers the curved surface by projection, an O(h^{k+1})
-/// change that is large on coarse meshes: on perturbed-sphere:1 (80 triangles) a merge at
-/// min h_T(0) moved E_total by −2.7 % and the next adaptive BDF2 step raised it by 9 % at
-/// any τ (measured; `tests/restart.rs` runs that case).
+/// factorization grew with them. Merging at min h_T(0) (1 here) is not the default because
+/// a merge re-covers the curved surface by projection, an O(h^{k+1}) change that is large
+/// on coarse meshes: on perturbed-sphere:1 (80 triangles) a merge at min h_T(0) moved
+/// E_total by −2.7 % and the next adaptive BDF2 step raised it by 9 % at any τ (measured;
+/// `tests/restart.rs` runs that case). The bunny scene merged at min h_T(0) in session 14,
+/// and its whole run then stalled at t = 0.378 after a merge beside a sliver; it is back at
+/// ½ (docs/results/adaptive.md).
 pub const LO_FRACTION: f64 = 0.5;
 
 /// What one remeshing pass did.

@@ -128,11 +128,14 @@ impl Scene {
                 // bunny:500 in step 2 at τ = 1e−5 (+1.6 % against a bound of 0.5 %), which the
                 // scheme law passes: fixed-τ runs of the paper's (K) keep `scheme`.
                 rate_form_energy_law: crate::run::config::EnergyLaw::Surface,
-                // The flow compresses triangles as it stretches others (the area is
-                // conserved); merging them once they are below min h_T(0) held bunny:5k at
-                // 5,624 triangles at t = 0.2 instead of 6,476 (9,844 at T = 1.4), q_S ≤ 2.94,
-                // with the same steps and energies (measured, docs/results/adaptive.md).
-                remesh_lo_fraction: 1.0,
+                // ½ min h_T(0), as the other scenes: merging every triangle below min h_T(0)
+                // (session 14) held bunny:5k at 5,624 triangles at t = 0.2 instead of 6,476
+                // and q_S ≤ 2.94, but the whole run then stalled at t = 0.378, three steps
+                // after a merge event beside one of the slivers the burst leaves (q_T ≈ 37):
+                // min √g fell 3×, and dE_total/dt > 0 at τ → 0 there. With ½ min h_T(0) the
+                // same code passes t = 0.41 without a rejection (measured,
+                // docs/results/adaptive.md, session 15).
+                remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",

@@ -171,6 +171,9 @@ fn symmetric_graph(
     Ok((xadj, adj))
 }
 
+/// Serializes the calls into METIS (see `metis_order`).
+static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// METIS nested dissection of the graph of A + Aᵀ of a pattern: inv[old] = new.
 /// `separators` is METIS_OPTION_NSEPS.
 pub(crate) fn metis_inverse_order(
@@ -193,6 +196,11 @@ fn metis_order(
     let mut nv = n as i32;
     let mut perm = vec![0i32; n];
     let mut iperm = vec![0i32; n];
+    // METIS seeds and draws from one process-wide random generator: two orderings computed
+    // at once in two threads (tests, studies) interleave its draws and come out different,
+    // and so do the factorizations' round-off (measured: a continued run's E_H differed in
+    // the last bits from the uninterrupted one's while other tests ran). One at a time.
+    let _one_at_a_time = METIS_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let mut options = [-1i32; metis_sys::METIS_NOPTIONS as usize];
     // SAFETY: METIS_SetDefaultOptions fills exactly METIS_NOPTIONS entries.
     unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };

@@ -175,21 +175,17 @@ fn symmetric_graph(
 static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// METIS nested dissection of the graph of A + Aᵀ of a pattern: inv[old] = new.
-/// `separators` is METIS_OPTION_NSEPS.
 pub(crate) fn metis_inverse_order(
     a: SymbolicSparseColMatRef<'_, usize>,
-    separators: i32,
 ) -> Result<Vec<usize>, SolveError> {
     let (at, _) = transpose_map(a);
-    Ok(metis_order(a, at.as_ref(), Some(separators))?.1)
+    Ok(metis_order(a, at.as_ref())?.1)
 }
 
-/// METIS nested dissection of the graph of A + Aᵀ: (fwd, inv) with fwd[new] = old;
-/// `separators`: METIS_OPTION_NSEPS (`None`: METIS's default).
+/// METIS nested dissection of the graph of A + Aᵀ: (fwd, inv) with fwd[new] = old.
 fn metis_order(
     a: SymbolicSparseColMatRef<'_, usize>,
     at: SymbolicSparseColMatRef<'_, usize>,
-    separators: Option<i32>,
 ) -> Result<(Vec<usize>, Vec<usize>), SolveError> {
     let n = a.ncols();
     let (mut xadj, mut adj) = symmetric_graph(a, at)?;
@@ -205,9 +201,6 @@ fn metis_order(
     // SAFETY: METIS_SetDefaultOptions fills exactly METIS_NOPTIONS entries.
     unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
     options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
-    if let Some(v) = separators {
-        options[metis_sys::moptions_et_METIS_OPTION_NSEPS as usize] = v;
-    }
     // SAFETY: xadj has n + 1 entries, adj xadj[n] entries all in 0..n, perm and iperm n
     // entries each; METIS reads the graph and writes only perm and iperm. A null vertex
     // weight array means unit weights.
@@ -283,7 +276,7 @@ impl LuSolver {
                 .map_err(|e| SolveError::Symbolic(format!("AMD: {e:?}")))?;
                 (f, i)
             }
-            FaerOrdering::Metis => metis_order(a, at, None)?,
+            FaerOrdering::Metis => metis_order(a, at)?,
         };
         let col_perm = PermRef::new_checked(&col_perm_fwd, &col_perm_inv, n);
 

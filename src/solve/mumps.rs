@@ -63,20 +63,6 @@ static MUMPS_LOCK: Mutex<()> = Mutex::new(());
 /// `scripts/compare-diagnostics.py --exact`).
 const ORDERING_PORD: c_int = 4;
 
-/// Separators METIS tries at each bisection of the nested dissection (METIS_OPTION_NSEPS;
-/// 1 is METIS's default).
-///
-/// Why METIS, given to MUMPS as its ordering (ICNTL(7) = 1, PERM_IN): Debian's MUMPS is
-/// built without METIS, and of the orderings it has, PORD (deterministic) needs 19.45 GFlop
-/// per factorization of bunny:5k's step matrix. METIS's nested dissection of A + Aᵀ (built
-/// from source by `metis-sys`, deterministic: a fixed seed) needs 17.75 GFlop (−9 %) with
-/// 33.4 M factor entries against 34.1 M, and its factorizations took 0.85–1.0 of PORD's time
-/// in four paired runs. Five separators cut the flops to 16.56 GFlop but made the analysis
-/// 2.0 s slower (2.74 s against PORD's 0.71 s), which a remeshing run pays at every event;
-/// one costs 0.2 s (0.94 s). Measured with `fds-gpu run --scenario bunny --mesh bunny:5k
-/// --steps 10 --solver mumps|mumps-pord` and `cargo bench --bench solve` (docs/results/solver.md).
-const METIS_SEPARATORS: i32 = 1;
-
 fn mumps_err(what: &str, info1: c_int, info2: c_int) -> SolveError {
     let message = match info1 {
         -5 | -7 | -13 => format!("out of memory (INFOG = {info1}, {info2})"),
@@ -161,11 +147,18 @@ impl MumpsSolver {
         }
         // PERM_IN(i) = the (1-based) position of variable i in the pivot order. Should METIS
         // fail (a graph beyond its 32-bit indices, out of memory), MUMPS orders with PORD.
-        let mut perm_in: Vec<c_int> =
-            match metis.then(|| super::lu::metis_inverse_order(s, METIS_SEPARATORS)) {
-                Some(Ok(inv)) => inv.into_iter().map(|v| v as c_int + 1).collect(),
-                _ => Vec::new(),
-            };
+        //
+        // Why METIS, given to MUMPS as its ordering (ICNTL(7) = 1): Debian's MUMPS is built
+        // without METIS, and PORD (deterministic) needs 19.45 GFlop per factorization of
+        // bunny:5k's step matrix; METIS's nested dissection of A + Aᵀ (`metis-sys`, seeded)
+        // 17.75 GFlop (−9 %), 33.4 M factor entries against 34.1 M, and 0.85–1.0 of PORD's
+        // factorization time in four paired runs. Five separators per bisection (METIS's
+        // default is one, used here) cut the flops to 16.56 GFlop but made each analysis
+        // 2.0 s slower, paid at every remeshing event (docs/results/solver.md).
+        let mut perm_in: Vec<c_int> = match metis.then(|| super::lu::metis_inverse_order(s)) {
+            Some(Ok(inv)) => inv.into_iter().map(|v| v as c_int + 1).collect(),
+            _ => Vec::new(),
+        };
         let (mut info, mut info2) = (0, 0);
         let handle = {
             let _g = MUMPS_LOCK.lock().unwrap_or_else(|e| e.into_inner());

@@ -11,6 +11,8 @@ use fds_gpu::scheme::curvature::bgn_mean_curvature;
 use fds_gpu::scheme::{State, StepParams, Stepper};
 
 fn main() {
+    // As the binary: the factorization's freed workspace stays in the heap.
+    fds_gpu::solve::retain_freed_memory();
     let levels: Vec<usize> = std::env::var("FDS_PHASE_LEVELS")
         .ok()
         .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())

@@ -377,6 +377,8 @@ fn fmt_s(v: &Value, key: &str) -> String {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // As the binary: the factorization's freed workspace stays in the heap.
+    fds_gpu::solve::retain_freed_memory();
     let args: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| a != "--bench")

@@ -10,6 +10,8 @@ use fds_gpu::run::Run;
 use std::path::PathBuf;
 
 pub fn main() {
+    // Before anything large is allocated (the MPI ranks' MUMPS workspaces included).
+    fds_gpu::solve::retain_freed_memory();
     #[cfg(fds_mpi)]
     mpi_start();
     let runtime_dir = quiet_headless_vulkan();

@@ -34,6 +34,29 @@ pub fn mpi_ranks() -> usize {
     }
 }
 
+/// Makes the C allocator keep freed memory for reuse instead of returning it to the kernel
+/// (glibc: no `mmap` for large blocks, no trimming of the heap's top). Each numeric
+/// factorization allocates its frontal workspace afresh (MUMPS: ~340 MB at bunny:5k, k = 2);
+/// glibc serves such a block by `mmap` and unmaps it on `free`, so every factorization
+/// faulted in and zeroed hundreds of MB of new pages. Kept in the heap, the pages are
+/// reused: the factorization takes 0.67 s instead of 0.92 s on bunny:5k, the diagnostics
+/// bit-identical (docs/results/solver.md, *Allocator*). The cost is that the process keeps
+/// its peak footprint until it exits. Called once at start by the binaries and benches; a
+/// no-op where the C library is not glibc, or when the environment sets
+/// `FDS_GPU_RETAIN_FREED=0` (the allocator's defaults, for comparison or a tight memory).
+pub fn retain_freed_memory() {
+    if std::env::var_os("FDS_GPU_RETAIN_FREED").is_some_and(|v| v == "0") {
+        return;
+    }
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; any value is valid for these two
+    // (−1 is glibc's documented "never trim").
+    unsafe {
+        libc::mallopt(libc::M_MMAP_MAX, 0);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, -1);
+    }
+}
+
 /// Errors of the linear solve.
 #[derive(Debug, thiserror::Error)]
 pub enum SolveError {

@@ -29,12 +29,27 @@ pub fn assemble_scalar(
     surface: &Surface,
     re: &ReferenceElement,
 ) -> Result<ScalarMatrices, DegenerateElement> {
+    assemble_scalar_on(surface, re, scalar_pattern(surface, re))
+}
+
+/// The pattern of M and S: the P_k node graph of `surface`'s triangulation.
+pub fn scalar_pattern(surface: &Surface, re: &ReferenceElement) -> Pattern {
     let nl = re.n_nodes();
     let numbering = &surface.velocity;
-    let pattern = Pattern::build(numbering.n_nodes, surface.n_cells(), nl * nl, |e, l| {
+    Pattern::build(numbering.n_nodes, surface.n_cells(), nl * nl, |e, l| {
         let cell = numbering.cell(e);
         (cell[l / nl], cell[l % nl])
-    });
+    })
+}
+
+/// Assembles M and S into `pattern`, which must be [`scalar_pattern`] of this triangulation
+/// (reused while the triangulation does not change).
+pub fn assemble_scalar_on(
+    surface: &Surface,
+    re: &ReferenceElement,
+    pattern: Pattern,
+) -> Result<ScalarMatrices, DegenerateElement> {
+    let nl = re.n_nodes();
     let local: Vec<Result<Vec<[f64; 2]>, DegenerateElement>> = (0..surface.n_cells())
         .into_par_iter()
         .map(|e| {

@@ -117,8 +117,13 @@ impl Run {
             )));
         }
         // The surface's own E_H (one mass solve) only for a step the cheap checks passed.
-        d.e_helfrich_surface = super::surface_energy(&self.config, &self.surface, &self.re_el)
-            .map_err(|e| other(format!("the surface's curvature: {e}")))?;
+        d.e_helfrich_surface = super::surface_energy(
+            &self.config,
+            &self.surface,
+            &self.re_el,
+            &mut self.curvature,
+        )
+        .map_err(|e| other(format!("the surface's curvature: {e}")))?;
         let t = std::time::Instant::now();
         let normals = crate::measure::nodal_normals(&self.surface, &self.re_el);
         let est = estimate(

@@ -91,6 +91,8 @@ pub struct Run {
     /// One-line notices for the user (backend choice, precision).
     pub notices: Vec<String>,
     backend: String,
+    /// The surface's own mean curvature, its pattern and ordering kept per triangulation.
+    curvature: crate::scheme::curvature::MeanCurvature,
 }
 
 /// What a new and a resumed run both build for a surface: the stepper with its solver and
@@ -113,11 +115,12 @@ fn surface_energy(
     config: &RunConfig,
     surface: &Surface,
     re_el: &ReferenceElement,
+    curvature: &mut crate::scheme::curvature::MeanCurvature,
 ) -> Result<Option<f64>, crate::scheme::curvature::CurvatureError> {
     if config.energy_law != config::EnergyLaw::Surface {
         return Ok(None);
     }
-    let h = crate::scheme::curvature::discrete_mean_curvature(surface, re_el)?;
+    let h = curvature.compute(surface, re_el)?;
     Ok(Some(crate::scheme::diagnostics::helfrich_energy(
         surface, re_el, &h, config.be,
     )?))
@@ -235,10 +238,11 @@ fn state_diagnostics(
     surface: &Surface,
     re_el: &ReferenceElement,
     state: &State,
+    curvature: &mut crate::scheme::curvature::MeanCurvature,
 ) -> Result<Diagnostics, RunError> {
     let mut d =
         diagnostics(surface, re_el, state, config.re, config.be).map_err(StepError::from)?;
-    d.e_helfrich_surface = surface_energy(config, surface, re_el)?;
+    d.e_helfrich_surface = surface_energy(config, surface, re_el, curvature)?;
     Ok(d)
 }
 
@@ -325,7 +329,8 @@ impl Run {
                 config.relax
             ));
         }
-        let diag0 = state_diagnostics(&config, &surface, &re_el, &state)?;
+        let mut curvature = crate::scheme::curvature::MeanCurvature::default();
+        let diag0 = state_diagnostics(&config, &surface, &re_el, &state, &mut curvature)?;
         let remesh = config.remesh.then(|| {
             crate::mesh::remesh::RemeshParams::from_initial(
                 &surface,
@@ -381,6 +386,7 @@ impl Run {
             interrupt,
             notices,
             backend,
+            curvature,
         };
         run.started_output()
     }
@@ -415,7 +421,8 @@ impl Run {
             state.y_prev.clear();
             state.u_prev2.clear();
         }
-        let diag = state_diagnostics(&config, &surface, &re_el, &state)?;
+        let mut curvature = crate::scheme::curvature::MeanCurvature::default();
+        let diag = state_diagnostics(&config, &surface, &re_el, &state, &mut curvature)?;
         let d0 = ck.diag0;
         let (csv, frames) = open_outputs(&config)?;
         // The cap is the scene's at S⁰ (h of the initial triangulation, as the run that
@@ -465,6 +472,7 @@ impl Run {
             interrupt,
             notices,
             backend,
+            curvature,
         };
         run.started_output()
     }
@@ -501,7 +509,8 @@ impl Run {
         let (mut stepper, backend, notices) = machinery(&config, &surface, params)?;
         stepper.params.tau = ck.tau;
         stepper.targets = checkpoint_targets(&config, &ck);
-        let diag = state_diagnostics(&config, &surface, &re_el, &ck.state)?;
+        let mut curvature = crate::scheme::curvature::MeanCurvature::default();
+        let diag = state_diagnostics(&config, &surface, &re_el, &ck.state, &mut curvature)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
         let frames = Frames::resume(dir, config.vtu, ck.state.t)?;
         Ok(Self {
@@ -523,6 +532,7 @@ impl Run {
             interrupt,
             notices,
             backend,
+            curvature,
         })
     }
 
@@ -694,7 +704,12 @@ impl Run {
             self.config.be,
         )
         .map_err(StepError::from)?;
-        self.diag.e_helfrich_surface = surface_energy(&self.config, &self.surface, &self.re_el)?;
+        self.diag.e_helfrich_surface = surface_energy(
+            &self.config,
+            &self.surface,
+            &self.re_el,
+            &mut self.curvature,
+        )?;
         let rel = |a: f64, b: f64| (a - b) / b.abs().max(f64::MIN_POSITIVE);
         let event = RemeshEvent {
             stats,

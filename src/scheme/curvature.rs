@@ -4,10 +4,18 @@
 //! element-wise inside the integral).
 
 use crate::assembly::layout::FIELDS;
-use crate::assembly::scalar::{assemble_scalar, DegenerateElement, ScalarMatrices};
+use crate::assembly::pattern::Pattern;
+use crate::assembly::scalar::{
+    assemble_scalar_on, scalar_pattern, DegenerateElement, ScalarMatrices,
+};
 use crate::fe::geometry::{ElementGeometry, ReferenceElement};
 use crate::mesh::Surface;
-use crate::solve::{LuSolver, SolveError, SolverBackend, SolverKind};
+use crate::solve::{SolveError, SolverBackend, SolverKind};
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::SparseColMatRef;
+use faer::{MatMut, Side};
+use rayon::prelude::*;
 
 /// Errors of the curvature computation.
 #[derive(Debug, thiserror::Error)]
@@ -38,19 +46,74 @@ pub fn discrete_mean_curvature(
     surface: &Surface,
     re: &ReferenceElement,
 ) -> Result<Vec<f64>, CurvatureError> {
-    let m = assemble_scalar(surface, re)?;
-    mean_curvature_with(surface, re, &m)
+    MeanCurvature::default().compute(surface, re)
 }
 
-/// As [`discrete_mean_curvature`], reusing assembled scalar matrices.
-pub fn mean_curvature_with(
+/// [`discrete_mean_curvature`] of the successive surfaces of a run. The pattern of M and S
+/// and the symbolic Cholesky analysis of M belong to the triangulation, so they are made
+/// once per triangulation (between two remeshing events), not once per step: the adaptive
+/// runs' energy law evaluates the surface's own E_H after every step. M is symmetric
+/// positive definite, so it is factored by sparse Cholesky (faer's LLᵀ, AMD order), not by
+/// the step's pivoting LU: with a fresh LU per step this took 0.10 s of a 0.97 s bunny:5k
+/// step, the LU's numeric factorization 0.05–0.08 s of it (measured, docs/results/solver.md).
+#[derive(Default)]
+pub struct MeanCurvature {
+    /// The triangulation (triangles, order) the pattern and the analysis belong to.
+    cached: Option<Analysis>,
+}
+
+/// A triangulation (its triangles and order), the pattern of M and S on it, and the
+/// symbolic Cholesky analysis of M.
+type Analysis = (Vec<[usize; 3]>, usize, Pattern, SymbolicLlt<usize>);
+
+impl MeanCurvature {
+    /// Nodal values of the discrete mean curvature H of `surface`.
+    pub fn compute(
+        &mut self,
+        surface: &Surface,
+        re: &ReferenceElement,
+    ) -> Result<Vec<f64>, CurvatureError> {
+        let same = self.cached.as_ref().is_some_and(|(t, k, _, _)| {
+            *k == surface.order() && t.as_slice() == surface.flat.triangles.as_slice()
+        });
+        let (tris, k, pattern, symbolic) = match self.cached.take() {
+            Some(c) if same => c,
+            _ => {
+                let pattern = scalar_pattern(surface, re);
+                let symbolic = SymbolicLlt::try_new(pattern.symbolic().as_ref(), Side::Lower)
+                    .map_err(|e| SolveError::Symbolic(format!("{e:?}")))?;
+                (
+                    surface.flat.triangles.clone(),
+                    surface.order(),
+                    pattern,
+                    symbolic,
+                )
+            }
+        };
+        let m = assemble_scalar_on(surface, re, pattern)?;
+        let llt = {
+            let structure = m.pattern.symbolic();
+            let a = SparseColMatRef::new(structure.as_ref(), &m.mass);
+            Llt::try_new_with_symbolic(symbolic.clone(), a, Side::Lower)
+                .map_err(|e| SolveError::Numeric(format!("mass matrix: {e:?}")))?
+        };
+        let h = mean_curvature_from(surface, re, &m, |b: &mut [f64], ncols: usize| {
+            let n = b.len() / ncols;
+            llt.solve_in_place(MatMut::from_column_major_slice_mut(b, n, ncols));
+        });
+        self.cached = Some((tris, k, m.pattern, symbolic));
+        h
+    }
+}
+
+/// H from assembled M and S, `solve` applying M⁻¹ to column-major right-hand sides.
+fn mean_curvature_from(
     surface: &Surface,
     re: &ReferenceElement,
     m: &ScalarMatrices,
+    mut solve: impl FnMut(&mut [f64], usize),
 ) -> Result<Vec<f64>, CurvatureError> {
     let n = m.pattern.n;
-    let mut lu = LuSolver::new(m.pattern.symbolic())?;
-    lu.factor(&m.mass)?;
     // κ_i = −M⁻¹ S X_i.
     let mut kappa = vec![0.0; 3 * n];
     let mut xi = vec![0.0; n];
@@ -64,30 +127,41 @@ pub fn mean_curvature_with(
             kappa[c * n + j] = -sx[j];
         }
     }
-    lu.solve_in_place(&mut kappa, 3)?;
+    solve(&mut kappa, 3);
     // (H, h) = (κ·ν, h).
     let nl = re.n_nodes();
-    let mut rhs = vec![0.0; n];
-    let mut nodes = Vec::new();
-    for e in 0..surface.n_cells() {
-        surface.cell_nodes(e, &mut nodes);
-        let geo = ElementGeometry::compute(re, &nodes).ok_or(DegenerateElement { element: e })?;
-        let cell = surface.velocity.cell(e);
-        for (q, g) in geo.points.iter().enumerate() {
-            let phi = &re.evals[q].values;
-            let mut k = [0.0; 3];
-            for a in 0..nl {
-                for (c, kc) in k.iter_mut().enumerate() {
-                    *kc += phi[a] * kappa[c * n + cell[a]];
+    // Element by element in parallel, summed into rhs in element order (deterministic).
+    let local: Result<Vec<Vec<f64>>, DegenerateElement> = (0..surface.n_cells())
+        .into_par_iter()
+        .map_init(Vec::new, |nodes, e| {
+            surface.cell_nodes(e, nodes);
+            let geo =
+                ElementGeometry::compute(re, nodes).ok_or(DegenerateElement { element: e })?;
+            let cell = surface.velocity.cell(e);
+            let mut out = vec![0.0; nl];
+            for (q, g) in geo.points.iter().enumerate() {
+                let phi = &re.evals[q].values;
+                let mut k = [0.0; 3];
+                for a in 0..nl {
+                    for (c, kc) in k.iter_mut().enumerate() {
+                        *kc += phi[a] * kappa[c * n + cell[a]];
+                    }
+                }
+                let kn = k[0] * g.normal[0] + k[1] * g.normal[1] + k[2] * g.normal[2];
+                for (a, o) in out.iter_mut().enumerate() {
+                    *o += g.da * kn * phi[a];
                 }
             }
-            let kn = k[0] * g.normal[0] + k[1] * g.normal[1] + k[2] * g.normal[2];
-            for a in 0..nl {
-                rhs[cell[a]] += g.da * kn * phi[a];
-            }
+            Ok(out)
+        })
+        .collect();
+    let mut rhs = vec![0.0; n];
+    for (e, out) in local?.iter().enumerate() {
+        for (&i, v) in surface.velocity.cell(e).iter().zip(out) {
+            rhs[i] += v;
         }
     }
-    lu.solve_in_place(&mut rhs, 1)?;
+    solve(&mut rhs, 1);
     Ok(rhs)
 }
 

@@ -106,7 +106,7 @@ fn real_main(cli: Cli) -> Result<()> {
             levels,
             json,
         }) => report::verify_cmd(what, order, &levels, json),
-        Some(Command::Study { what }) => study::study_cmd(what),
+        Some(Command::Study { what }) => study::study_cmd(*what),
         Some(Command::Plot { dir }) => {
             for p in fds_gpu::io::plot::plot_run_dir(&dir)? {
                 println!("{}", p.display());

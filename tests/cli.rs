@@ -113,3 +113,48 @@ fn unknown_config_keys_are_named() {
     assert_eq!(out.status.code(), Some(1));
     assert!(err.contains("reynolds"), "{err}");
 }
+
+/// `study stability --steps-min N` judges every τ over at least N steps: with a horizon
+/// shorter than one step, each run still goes N steps, and the CSV header says so.
+#[test]
+fn stability_study_runs_at_least_steps_min_steps() {
+    let out = std::env::temp_dir().join(format!("fds-stab-steps-min-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = bin()
+        .args([
+            "study",
+            "stability",
+            "--mesh",
+            "perturbed-sphere:1",
+            "--re",
+            "1",
+            "--be",
+            "2",
+            "--tau-over-h3",
+            "0.01,0.03",
+            "--t-end",
+            "1e-9",
+            "--steps-min",
+            "3",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    for i in 0..2 {
+        let text = std::fs::read_to_string(out.join(format!("re1-be2-{i}/summary.json"))).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["steps"], 3, "run {i}: {text}");
+    }
+    let csv = std::fs::read_to_string(out.join("stability.csv")).unwrap();
+    assert!(
+        csv.starts_with("# mesh perturbed-sphere:1") && csv.contains("or 3 steps"),
+        "{csv}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -63,7 +63,7 @@ pub enum Command {
     /// Parameter and refinement studies.
     Study {
         #[command(subcommand)]
-        what: StudyKind,
+        what: Box<StudyKind>,
     },
     /// Write the standard plots of a run directory.
     Plot {
@@ -125,6 +125,10 @@ pub enum StudyKind {
         /// Horizon.
         #[arg(long, default_value_t = 0.5)]
         t_end: f64,
+        /// At least this many steps per run: the horizon of a run is max(T, N τ), so that
+        /// large τ/h³ are judged over more than one or two steps (default 1: T alone).
+        #[arg(long, default_value_t = 1)]
+        steps_min: usize,
         #[command(flatten)]
         scheme: StudyScheme,
         /// Output directory.

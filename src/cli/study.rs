@@ -93,6 +93,7 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
             re,
             tau_over_h3,
             t_end,
+            steps_min,
             scheme,
             out,
         } => {
@@ -110,6 +111,7 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 &res,
                 &taus,
                 t_end,
+                steps_min,
                 &scheme.options(),
                 &out,
                 interrupt,

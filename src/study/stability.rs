@@ -23,7 +23,9 @@ pub struct StabilityCell {
 }
 
 /// Maps, per (Be, Re), the largest τ (from a grid in units of h³) that completes the
-/// horizon `t_end` without tripping the stability guard; writes stability.csv and
+/// horizon max(`t_end`, `steps_min` τ) without tripping the stability guard (with
+/// `steps_min` > 1 a large τ is judged over that many steps, not over the one or two that
+/// reach a short T; the horizon then grows with τ); writes stability.csv and
 /// stability.png into `out`. `scheme` carries the scheme options every run shares
 /// (`--time-scheme`, `--mesh-diffusivity`, …).
 #[allow(clippy::too_many_arguments)]
@@ -35,6 +37,7 @@ pub fn stability(
     res: &[f64],
     tau_over_h3: &[f64],
     t_end: f64,
+    steps_min: usize,
     scheme: &RunOptions,
     out: &Path,
     interrupt: Arc<AtomicBool>,
@@ -48,7 +51,7 @@ pub fn stability(
             let mut statuses = Vec::new();
             for (i, &c) in tau_over_h3.iter().enumerate() {
                 let tau = c * h * h * h;
-                let steps = (t_end / tau).ceil().max(1.0) as usize;
+                let steps = ((t_end / tau).ceil().max(1.0) as usize).max(steps_min);
                 let dir = out.join(format!("re{re}-be{be}-{i}"));
                 let opts = RunOptions {
                     scenario: Some(scenario.into()),
@@ -83,7 +86,12 @@ pub fn stability(
         (None, _) => "(K)".into(),
     };
     let mut text = format!(
-        "# mesh {mesh}, k = {order}, h = {h}, horizon T = {t_end}, {ts}, BGN {bgn}\nre,be,max_tau_over_h3,max_tau\n"
+        "# mesh {mesh}, k = {order}, h = {h}, horizon T = {t_end}{}, {ts}, BGN {bgn}\nre,be,max_tau_over_h3,max_tau\n",
+        if steps_min > 1 {
+            format!(" or {steps_min} steps")
+        } else {
+            String::new()
+        }
     );
     for c in &cells {
         let f = |v: Option<f64>| v.map_or("none".to_string(), |x| x.to_string());

@@ -13,7 +13,7 @@ use crate::mesh::Surface;
 use crate::solve::{SolveError, SolverBackend, SolverKind};
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::SparseColMatRef;
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{MatMut, Side};
 use rayon::prelude::*;
 
@@ -58,13 +58,19 @@ pub fn discrete_mean_curvature(
 /// step, the LU's numeric factorization 0.05–0.08 s of it (measured, docs/results/solver.md).
 #[derive(Default)]
 pub struct MeanCurvature {
-    /// The triangulation (triangles, order) the pattern and the analysis belong to.
+    /// The analysis of the last triangulation seen.
     cached: Option<Analysis>,
 }
 
-/// A triangulation (its triangles and order), the pattern of M and S on it, and the
-/// symbolic Cholesky analysis of M.
-type Analysis = (Vec<[usize; 3]>, usize, Pattern, SymbolicLlt<usize>);
+/// What belongs to one triangulation: the pattern of M and S on it (and its faer structure),
+/// and the symbolic Cholesky analysis of M.
+struct Analysis {
+    triangles: Vec<[usize; 3]>,
+    order: usize,
+    pattern: Pattern,
+    structure: SymbolicSparseColMat<usize>,
+    llt: SymbolicLlt<usize>,
+}
 
 impl MeanCurvature {
     /// Nodal values of the discrete mean curvature H of `surface`.
@@ -73,35 +79,39 @@ impl MeanCurvature {
         surface: &Surface,
         re: &ReferenceElement,
     ) -> Result<Vec<f64>, CurvatureError> {
-        let same = self.cached.as_ref().is_some_and(|(t, k, _, _)| {
-            *k == surface.order() && t.as_slice() == surface.flat.triangles.as_slice()
+        let same = self.cached.as_ref().is_some_and(|a| {
+            a.order == surface.order()
+                && a.triangles.as_slice() == surface.flat.triangles.as_slice()
         });
-        let (tris, k, pattern, symbolic) = match self.cached.take() {
-            Some(c) if same => c,
+        let mut a = match self.cached.take() {
+            Some(a) if same => a,
             _ => {
                 let pattern = scalar_pattern(surface, re);
-                let symbolic = SymbolicLlt::try_new(pattern.symbolic().as_ref(), Side::Lower)
+                let structure = pattern.symbolic();
+                let llt = SymbolicLlt::try_new(structure.as_ref(), Side::Lower)
                     .map_err(|e| SolveError::Symbolic(format!("{e:?}")))?;
-                (
-                    surface.flat.triangles.clone(),
-                    surface.order(),
+                Analysis {
+                    triangles: surface.flat.triangles.clone(),
+                    order: surface.order(),
                     pattern,
-                    symbolic,
-                )
+                    structure,
+                    llt,
+                }
             }
         };
-        let m = assemble_scalar_on(surface, re, pattern)?;
-        let llt = {
-            let structure = m.pattern.symbolic();
-            let a = SparseColMatRef::new(structure.as_ref(), &m.mass);
-            Llt::try_new_with_symbolic(symbolic.clone(), a, Side::Lower)
-                .map_err(|e| SolveError::Numeric(format!("mass matrix: {e:?}")))?
-        };
+        let m = assemble_scalar_on(surface, re, a.pattern)?;
+        let factor = Llt::try_new_with_symbolic(
+            a.llt.clone(),
+            SparseColMatRef::new(a.structure.as_ref(), &m.mass),
+            Side::Lower,
+        )
+        .map_err(|e| SolveError::Numeric(format!("mass matrix: {e:?}")))?;
         let h = mean_curvature_from(surface, re, &m, |b: &mut [f64], ncols: usize| {
             let n = b.len() / ncols;
-            llt.solve_in_place(MatMut::from_column_major_slice_mut(b, n, ncols));
+            factor.solve_in_place(MatMut::from_column_major_slice_mut(b, n, ncols));
         });
-        self.cached = Some((tris, k, m.pattern, symbolic));
+        a.pattern = m.pattern;
+        self.cached = Some(a);
         h
     }
 }

@@ -570,3 +570,30 @@ fn a_run_continued_from_a_checkpoint_is_the_same_trajectory() {
         "the CSV does not name the start"
     );
 }
+
+/// `--hold-momentum` (method §5, *Momentum*): from rest the continuous model keeps ∫u = 0
+/// and ∫x × u = 0; with the hold the run's are round-off of the quadrature sums
+/// (≤ 1e−10 of ‖u‖_{L¹} ~ √(2 E_kin |S|) |S|^{1/2}), and its E_kin has no rigid part. Without
+/// it the step makes momentum well above that floor, so the check is not vacuous.
+#[test]
+fn hold_momentum_keeps_the_momenta_of_a_body_at_rest() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut o = opts("perturbed-sphere", "perturbed-sphere:1", 0.005, 100, true);
+    let mut get = |hold: bool| {
+        o.hold_momentum = Some(hold);
+        let dir = tmp.path().join(format!("hold-{hold}"));
+        let s = run(&dir, o.clone());
+        assert_eq!(s.status, "completed", "hold {hold}");
+        let floor = 1e-10 * (2.0 * s.e_kinetic_final * s.area0).sqrt() * s.area0.sqrt();
+        println!(
+            "hold {hold}: |∫u| {:e}, |∫x×u| {:e}, rigid E_kin {:e} of {:e}, floor {floor:e}",
+            s.momentum_final, s.angular_momentum_final, s.rigid_kinetic_final, s.e_kinetic_final
+        );
+        (s, floor)
+    };
+    let (on, floor) = get(true);
+    assert!(on.momentum_final < floor && on.angular_momentum_final < floor);
+    assert!(on.rigid_kinetic_final < 1e-16 * on.e_kinetic_final);
+    let (off, floor) = get(false);
+    assert!(off.momentum_final.max(off.angular_momentum_final) > 1e3 * floor);
+}

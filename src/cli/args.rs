@@ -302,6 +302,10 @@ pub struct StudyScheme {
     /// the fixed-τ ladder and the reference the adaptive runs' model.
     #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
     pub hold_invariants: Option<bool>,
+    /// Momentum conservation in every run, on or off (as `run --hold-momentum`; default:
+    /// the scene's).
+    #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
+    pub hold_momentum: Option<bool>,
     /// The energy the guard checks in every run, surface or scheme (as `run --energy-law`;
     /// default: the scene's). It decides which steps are accepted, not what a step computes.
     #[arg(long, value_name = "surface|scheme", value_parser = fds_gpu::run::config::energy_law)]
@@ -329,6 +333,7 @@ impl StudyScheme {
             time_scheme: self.time_scheme,
             remesh: self.remesh,
             hold_invariants: self.hold_invariants,
+            hold_momentum: self.hold_momentum,
             energy_law: self.energy_law,
             lift: self.lift,
             start: self.start.clone(),

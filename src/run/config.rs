@@ -194,6 +194,12 @@ pub struct RunOptions {
     /// for adaptive runs, off otherwise).
     #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub hold_invariants: Option<bool>,
+    /// Momentum conservation (method §5, *Momentum*): after each step u loses the rigid
+    /// motion that takes ∫u and ∫x × u back to their values at t = 0, which the continuous
+    /// model conserves and the discrete step does not (the rigid part is undamped and
+    /// accumulates): on or off (default: the scene's; on for the bunny, off for the others).
+    #[arg(long, value_parser = on_off, value_name = "on|off")]
+    pub hold_momentum: Option<bool>,
     /// Which energy the energy law checks (method §10): `surface` takes E_H from the
     /// curvature of the new surface itself (one extra mass solve per step; free of the
     /// semi-implicit lag of the step's H, but moved by remeshing), `scheme` from the step's
@@ -348,6 +354,9 @@ pub struct RunConfig {
     /// Drift correction of area and volume.
     #[serde(default)]
     pub hold_invariants: bool,
+    /// ∫u and ∫x × u held at their initial values.
+    #[serde(default)]
+    pub hold_momentum: bool,
     /// The energy the energy law checks.
     #[serde(default)]
     pub energy_law: EnergyLaw,
@@ -605,6 +614,7 @@ impl RunOptions {
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
+            hold_momentum: self.hold_momentum.unwrap_or(d.hold_momentum),
             // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
             energy_law: self.energy_law.unwrap_or(if mesh_diffusivity.is_some() {
                 d.rate_form_energy_law

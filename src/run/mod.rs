@@ -137,12 +137,25 @@ fn targets(config: &RunConfig, d0: &Diagnostics) -> Option<crate::scheme::step::
         })
 }
 
+/// The momenta that `--hold-momentum` holds: those at t = 0.
+fn momentum_target(
+    config: &RunConfig,
+    d0: &Diagnostics,
+) -> Option<crate::scheme::momentum::Momenta> {
+    config
+        .hold_momentum
+        .then_some(crate::scheme::momentum::Momenta {
+            linear: d0.momentum,
+            angular: d0.angular_momentum,
+        })
+}
+
 /// Whether `run` solves the problem whose state the checkpoint `path` (configuration `ck`)
 /// holds: the fields that define the equations and the initial condition must agree; the
 /// time stepping, the guard's bounds and the output may differ.
 fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Result<(), RunError> {
     let unset_or = |v: Option<f64>| v.map_or_else(|| "unset".to_string(), |v| v.to_string());
-    let fields: [(&'static str, String, String); 13] = [
+    let fields: [(&'static str, String, String); 14] = [
         (
             "scenario",
             format!("{:?}", ck.scenario),
@@ -175,6 +188,11 @@ fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Resu
             "hold-invariants",
             ck.hold_invariants.to_string(),
             run.hold_invariants.to_string(),
+        ),
+        (
+            "hold-momentum",
+            ck.hold_momentum.to_string(),
+            run.hold_momentum.to_string(),
         ),
     ];
     match fields.into_iter().find(|(_, a, b)| a != b) {
@@ -260,12 +278,18 @@ fn open_outputs(config: &RunConfig) -> Result<(CsvWriter, Frames), RunError> {
 
 /// The measured stability cap on τ for `config` on `surface` (method §10).
 fn stability_cap(config: &RunConfig, surface: &Surface) -> f64 {
-    controller::stability_tau_max_for(
-        config.time_scheme,
-        config.re,
-        config.be,
-        surface.mesh_size(),
-    )
+    let scale = if config.hold_momentum {
+        config.scenario.defaults().held_momentum_cap_scale
+    } else {
+        1.0
+    };
+    scale
+        * controller::stability_tau_max_for(
+            config.time_scheme,
+            config.re,
+            config.be,
+            surface.mesh_size(),
+        )
 }
 
 impl Run {
@@ -338,16 +362,23 @@ impl Run {
             )
         });
         stepper.targets = targets(&config, &diag0);
+        stepper.momentum = momentum_target(&config, &diag0);
         let (csv, frames) = open_outputs(&config)?;
         let tau_cap = stability_cap(&config, &surface);
         if config.adaptive && config.tau_max <= 0.0 {
             notices.push(format!(
                 "adaptive τ capped at {tau_cap:.3e} = {:.3} h³ (h = {:.4}, the measured stability \
-                 limit at Re = {}, Be = {}; --tau-max overrides)",
+                 limit at Re = {}, Be = {}{}; --tau-max overrides)",
                 tau_cap / surface.mesh_size().powi(3),
                 surface.mesh_size(),
                 config.re,
-                config.be
+                config.be,
+                match config.scenario.defaults().held_momentum_cap_scale {
+                    s if config.hold_momentum && s != 1.0 => {
+                        format!(", ×{s} for this scene with the momenta held")
+                    }
+                    _ => String::new(),
+                }
             ));
         } else if !config.adaptive && config.tau > tau_cap {
             notices.push(format!(
@@ -412,6 +443,7 @@ impl Run {
         let re_el = ReferenceElement::new(config.order);
         let (mut stepper, backend, mut notices) = machinery(&config, &surface, params)?;
         stepper.targets = checkpoint_targets(&config, &ck);
+        stepper.momentum = momentum_target(&config, &ck.diag0);
         let ck_step = ck.state.step;
         let mut state = ck.state;
         state.step = 0;
@@ -509,6 +541,7 @@ impl Run {
         let (mut stepper, backend, notices) = machinery(&config, &surface, params)?;
         stepper.params.tau = ck.tau;
         stepper.targets = checkpoint_targets(&config, &ck);
+        stepper.momentum = momentum_target(&config, &ck.diag0);
         let mut curvature = crate::scheme::curvature::MeanCurvature::default();
         let diag = state_diagnostics(&config, &surface, &re_el, &ck.state, &mut curvature)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -722,6 +755,7 @@ impl Run {
         // The drift correction keeps its targets |S⁰|, |Ω⁰|, and the jump is steered back
         // over the next steps (at the rate jump/t_c, the drift horizon).
         self.stepper.targets = targets(&self.config, &self.diag0);
+        self.stepper.momentum = momentum_target(&self.config, &self.diag0);
         let e = &mut self.extrema;
         e.remesh_events += 1;
         e.remesh_splits += stats.splits;

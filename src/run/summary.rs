@@ -145,6 +145,13 @@ pub struct Summary {
     pub remesh_max_jump: [f64; 3],
     /// Final |∫ u| (linear momentum).
     pub momentum_final: f64,
+    /// Final |∫ x × u| (angular momentum about the origin).
+    #[serde(default)]
+    pub angular_momentum_final: f64,
+    /// The final E_kin's rigid part: ½‖r‖², r the L² projection of u onto the rigid motions
+    /// a + ω × (x − c) (what `--hold-momentum` removes; method §5).
+    #[serde(default)]
+    pub rigid_kinetic_final: f64,
     /// max |X − X⁰|.
     pub max_displacement: f64,
     /// Wall seconds.
@@ -260,6 +267,13 @@ impl Run {
             ],
             remesh_max_jump: e.remesh_max_jump,
             momentum_final: norm(d.momentum),
+            angular_momentum_final: norm(d.angular_momentum),
+            rigid_kinetic_final: crate::scheme::momentum::rigid_kinetic_energy(
+                &self.surface,
+                &self.re_el,
+                &self.state.u,
+            )
+            .unwrap_or(f64::NAN),
             max_displacement: e.max_displacement,
             wall_seconds: self.wall_before + self.started.elapsed().as_secs_f64(),
             seconds: e.seconds,

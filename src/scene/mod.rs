@@ -46,6 +46,11 @@ pub struct SceneDefaults {
     pub rate_form_energy_law: crate::run::config::EnergyLaw,
     /// Remeshing's l_lo / min h_T(0) (`mesh::remesh::RemeshParams::from_initial`).
     pub remesh_lo_fraction: f64,
+    /// Whether runs hold ∫u and ∫x × u at their initial values without `--hold-momentum`.
+    pub hold_momentum: bool,
+    /// The factor on the measured stability cap of adaptive runs that hold the momenta
+    /// (method §10; 1 where that is not measured).
+    pub held_momentum_cap_scale: f64,
 }
 
 impl Scene {
@@ -85,6 +90,8 @@ impl Scene {
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
                 rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
                 remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
+                hold_momentum: false,
+                held_momentum_cap_scale: 1.0,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
@@ -98,6 +105,8 @@ impl Scene {
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
                 rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
                 remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
+                hold_momentum: false,
+                held_momentum_cap_scale: 1.0,
             },
             // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
@@ -136,6 +145,14 @@ impl Scene {
                 // same code passes t = 0.41 without a rejection (measured,
                 // docs/results/adaptive.md, session 15).
                 remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
+                // The step makes rigid motion that viscosity never damps: without the hold,
+                // at the cap 6 h³ 58 % of E_kin at t = 0.19 was a rigid translation and
+                // rotation, at 12 h³ 94 % at t = 0.33, and the sheared mesh then had 18 %
+                // more triangles (7,670 against 6,494 with the hold). With it, 12 h³ runs
+                // with E_kin decaying as at 6 h³ and E_H within 1.1 % of the 6 h³ run at
+                // t = 0.2 (measured, docs/results/adaptive.md, session 17): the cap doubles.
+                hold_momentum: true,
+                held_momentum_cap_scale: 2.0,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
@@ -149,6 +166,9 @@ impl Scene {
                 adaptive_mesh_diffusivity: crate::run::config::ADAPTIVE_MESH_DIFFUSIVITY,
                 rate_form_energy_law: crate::run::config::EnergyLaw::Scheme,
                 remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
+                // A closed surface from rest, as the bunny: its momenta are zero and stay so.
+                hold_momentum: true,
+                held_momentum_cap_scale: 1.0,
             },
         }
     }

@@ -24,6 +24,10 @@ pub struct Diagnostics {
     pub centroid: Vec3,
     /// Linear momentum ∫ u.
     pub momentum: Vec3,
+    /// Angular momentum about the origin, ∫ x × u (the target of `--hold-momentum`; 0 in
+    /// checkpoints written before it existed).
+    #[serde(default)]
+    pub angular_momentum: Vec3,
     /// Rotation fit ω = ∫ u·w / ∫|w|², w = (x₁, −x₀, 0) about c.
     pub omega: f64,
     /// L_z = ∫ ((x − c) × u)·e_z.
@@ -96,6 +100,7 @@ struct Sums {
     u2: f64,
     x: Vec3,
     u: Vec3,
+    xu: Vec3,
     // moments for ω and L_z about the origin, corrected by c afterwards
     h1: f64,
     min_g: f64,
@@ -145,9 +150,11 @@ pub fn diagnostics(
             s.h2 += g.da * h * h;
             s.h1 += g.da * h;
             s.u2 += g.da * dot(u, u);
+            let xu = cross(g.x, u);
             for c in 0..3 {
                 s.x[c] += g.da * g.x[c];
                 s.u[c] += g.da * u[c];
+                s.xu[c] += g.da * xu[c];
             }
             if g.sqrt_g < s.min_g {
                 s.min_g = g.sqrt_g;
@@ -186,6 +193,7 @@ pub fn diagnostics(
         e_total: 0.5 * s.u2 + s.h2 / (2.0 * be),
         centroid: c,
         momentum: s.u,
+        angular_momentum: s.xu,
         omega: if ww > 0.0 { uw / ww } else { 0.0 },
         l_z: lz,
         d_sphere: ds,

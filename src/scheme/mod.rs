@@ -3,6 +3,7 @@
 pub mod curvature;
 pub mod diagnostics;
 pub mod killing;
+pub mod momentum;
 pub mod step;
 
 pub use diagnostics::{diagnostics, Diagnostics};

@@ -254,6 +254,9 @@ pub struct Stepper {
     pub params: StepParams,
     /// Drift correction of area and volume (None: the paper's (D) and ∫u·ν = 0).
     pub targets: Option<InvariantTargets>,
+    /// The momenta ∫u, ∫x × u that every step's u is brought back to on S^{n+1} (None: u
+    /// as solved; method §5, *Momentum*).
+    pub momentum: Option<super::momentum::Momenta>,
     last_scatter_s: f64,
 }
 
@@ -297,6 +300,7 @@ impl Stepper {
             solver,
             params,
             targets: None,
+            momentum: None,
             last_scatter_s: 0.0,
         })
     }
@@ -482,6 +486,13 @@ impl Stepper {
             for c in 0..3 {
                 xg[c] += yg[c];
             }
+        }
+        if let Some(target) = self.momentum {
+            // On S^{n+1}, where u^{n+1} lives from here on and the next step's mass
+            // integrals take it.
+            let t = Instant::now();
+            super::momentum::hold_momenta(surface, &self.re, &mut state.u, &target)?;
+            report.seconds[3] += t.elapsed().as_secs_f64();
         }
         report.seconds[0] += t_assembly;
         Ok(report)

@@ -148,7 +148,7 @@ pub struct Summary {
     /// Final |∫ x × u| (angular momentum about the origin).
     #[serde(default)]
     pub angular_momentum_final: f64,
-    /// The final E_kin's rigid part: ½‖r‖², r the L² projection of u onto the rigid motions
+    /// The rigid part of the final ½∫|u|²: ½‖r‖², r the L² projection of u onto the rigid motions
     /// a + ω × (x − c) (what `--hold-momentum` removes; method §5).
     #[serde(default)]
     pub rigid_kinetic_final: f64,

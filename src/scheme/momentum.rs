@@ -7,14 +7,15 @@
 //! viscosity never damps one. The discrete step conserves neither exactly (the bending
 //! force of H ∈ V_k, which is not the curvature of S^n, and the mass integrals taken on
 //! S^n for a u that then lives on S^{n+1}), and what it makes accumulates: on bunny:5k at
-//! the stability cap, 67 % of E_kin at t = 0.35 is a rigid translation and rotation,
-//! 91 % at twice the cap (docs/results/adaptive.md, session 17).
+//! the stability cap, 58 % of the kinetic energy ½∫|u|² at t = 0.19 is a rigid translation
+//! and rotation, 94 % at t = 0.33 at twice the cap (docs/results/adaptive.md, session 17).
 //!
 //! The rigid fields are in V_k³ exactly (x is the P_k map, so a + ω × (x − c) is its nodal
 //! interpolant), div_P of one vanishes (tr(P W) = 0 for W skew) and ∫ (a + ω × x)·ν = 0 on a
 //! closed surface, so the correction keeps (D) and the volume constraint as the step left
 //! them. It is the L² projection onto {∫u = P⁰, ∫x × u = L⁰}: from rest it removes exactly
-//! the rigid part of u, and E_kin falls by ½‖a + ω × (x − c)‖².
+//! the rigid part of u, and ½∫|u|² (E_total's kinetic part; E_kin is it over Re) falls by
+//! ½‖a + ω × (x − c)‖².
 
 use crate::assembly::scalar::DegenerateElement;
 use crate::fe::geometry::{cross, ElementGeometry, ReferenceElement, Vec3};

@@ -276,14 +276,18 @@ fn open_outputs(config: &RunConfig) -> Result<(CsvWriter, Frames), RunError> {
     Ok((csv, Frames::new(&config.out, config.vtu)))
 }
 
-/// The measured stability cap on τ for `config` on `surface` (method §10).
-fn stability_cap(config: &RunConfig, surface: &Surface) -> f64 {
-    let scale = if config.hold_momentum {
+/// The factor on the measured cap: the scene's for runs that hold the momenta, else 1.
+fn cap_scale(config: &RunConfig) -> f64 {
+    if config.hold_momentum {
         config.scenario.defaults().held_momentum_cap_scale
     } else {
         1.0
-    };
-    scale
+    }
+}
+
+/// The measured stability cap on τ for `config` on `surface` (method §10).
+fn stability_cap(config: &RunConfig, surface: &Surface) -> f64 {
+    cap_scale(config)
         * controller::stability_tau_max_for(
             config.time_scheme,
             config.re,
@@ -373,11 +377,9 @@ impl Run {
                 surface.mesh_size(),
                 config.re,
                 config.be,
-                match config.scenario.defaults().held_momentum_cap_scale {
-                    s if config.hold_momentum && s != 1.0 => {
-                        format!(", ×{s} for this scene with the momenta held")
-                    }
-                    _ => String::new(),
+                match cap_scale(&config) {
+                    1.0 => String::new(),
+                    s => format!(", ×{s} for this scene with the momenta held"),
                 }
             ));
         } else if !config.adaptive && config.tau > tau_cap {

@@ -23,7 +23,8 @@ use crate::mesh::Surface;
 use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
-/// Linear and angular momentum: ∫ u and ∫ x × u (about the origin).
+/// Linear and angular momentum: ∫ u and ∫ x × u (about the origin); the values of a state
+/// are in its [`Diagnostics`](super::Diagnostics) (`momentum`, `angular_momentum`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Momenta {
     /// ∫ u.
@@ -91,19 +92,6 @@ fn moments(
         }
         s
     }))
-}
-
-/// ∫ u and ∫ x × u of the P_k field `u` on `surface`.
-pub fn momenta(
-    surface: &Surface,
-    re: &ReferenceElement,
-    u: &[Vec3],
-) -> Result<Momenta, DegenerateElement> {
-    let m = moments(surface, re, u)?;
-    Ok(Momenta {
-        linear: m.p,
-        angular: m.l,
-    })
 }
 
 /// ½‖r‖² for the rigid part r of `u` (its L² projection onto the fields a + ω × (x − c)):
@@ -181,6 +169,20 @@ mod tests {
             .unwrap_or(f64::NAN)
     }
 
+    /// ∫u and ∫x × u as the diagnostics report them.
+    fn momenta(surface: &Surface, re: &ReferenceElement, u: &[Vec3]) -> Momenta {
+        let state = crate::scheme::State {
+            u: u.to_vec(),
+            h: vec![0.0; u.len()],
+            ..Default::default()
+        };
+        let d = crate::scheme::diagnostics(surface, re, &state, 1.0, 1.0).expect("valid surface");
+        Momenta {
+            linear: d.momentum,
+            angular: d.angular_momentum,
+        }
+    }
+
     fn normal_flux(surface: &Surface, re: &ReferenceElement, u: &[Vec3]) -> f64 {
         let mut s = 0.0;
         let mut nodes = Vec::new();
@@ -227,12 +229,12 @@ mod tests {
         let scale = u0.iter().map(|v| norm(*v)).fold(0.0, f64::max);
         let area = crate::measure::surface_area(&surface, &re);
         let eps = 1e-12 * scale * area;
-        let before = momenta(&surface, &re, &u0).expect("valid surface");
+        let before = momenta(&surface, &re, &u0);
         assert!(norm(before.linear) > 0.1 * scale * area, "{before:?}");
         assert!(norm(before.angular) > 0.01 * scale * area, "{before:?}");
         let mut u = u0.clone();
         hold_momenta(&surface, &re, &mut u, &Momenta::default()).expect("valid surface");
-        let after = momenta(&surface, &re, &u).expect("valid surface");
+        let after = momenta(&surface, &re, &u);
         for i in 0..3 {
             assert!(after.linear[i].abs() < eps, "∫u = {:?}", after.linear);
             assert!(after.angular[i].abs() < eps, "∫x×u = {:?}", after.angular);
@@ -269,7 +271,7 @@ mod tests {
             angular: [0.05, 0.4, -0.1],
         };
         hold_momenta(&surface, &re, &mut u, &target).expect("valid surface");
-        let hit = momenta(&surface, &re, &u).expect("valid surface");
+        let hit = momenta(&surface, &re, &u);
         for i in 0..3 {
             assert!((hit.linear[i] - target.linear[i]).abs() < eps, "{hit:?}");
             assert!((hit.angular[i] - target.angular[i]).abs() < eps, "{hit:?}");

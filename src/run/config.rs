@@ -169,8 +169,6 @@ pub struct RunOptions {
     /// estimated (normal surface motion, velocity, area and volume drift) and a PI
     /// controller with rejection picks the next τ for `--tol`, starting from `--tau`; the
     /// run goes to `--t-end`. A step that trips the stability guard is retried smaller.
-    /// Default: on for the bunny (its run to the paper's T = 1.4), off for the other scenes;
-    /// `--adaptive=off` gives fixed τ.
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = on_off)]
     pub adaptive: Option<bool>,
     /// Adaptive runs: the relative local error per step that the controller aims below
@@ -517,9 +515,8 @@ impl RunOptions {
         // paper's (K) the tangential mesh motion per step does not shrink with τ (method
         // §10), so neither an error estimate in τ nor BDF2's extrapolation of the mesh
         // motion has a smooth trajectory to work on (measured, method §11).
-        let adaptive = self.adaptive.unwrap_or(d.adaptive);
-        let rate_form_by_default =
-            adaptive || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
+        let rate_form_by_default = self.adaptive.unwrap_or(false)
+            || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
         let mesh_diffusivity = self
             .mesh_diffusivity
             .map(|d| positive("mesh-diffusivity", d))
@@ -612,9 +609,11 @@ impl RunOptions {
                 .map(|v| positive("relax-tau", v))
                 .transpose()?,
             mesh_diffusivity,
-            adaptive,
-            remesh: self.remesh.unwrap_or(adaptive),
-            hold_invariants: self.hold_invariants.unwrap_or(adaptive),
+            adaptive: self.adaptive.unwrap_or(false),
+            remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
+            hold_invariants: self
+                .hold_invariants
+                .unwrap_or(self.adaptive.unwrap_or(false)),
             hold_momentum: self.hold_momentum.unwrap_or(d.hold_momentum),
             // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
             energy_law: self.energy_law.unwrap_or(if mesh_diffusivity.is_some() {

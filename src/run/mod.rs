@@ -379,7 +379,7 @@ impl Run {
                 config.be,
                 match cap_scale(&config) {
                     1.0 => String::new(),
-                    s => format!(", ×{s:.3} for this scene with the momenta held"),
+                    s => format!(", ×{s} for this scene with the momenta held"),
                 }
             ));
         } else if !config.adaptive && config.tau > tau_cap {

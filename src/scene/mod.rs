@@ -31,8 +31,6 @@ pub struct SceneDefaults {
     pub tau: f64,
     /// T.
     pub t_end: f64,
-    /// Whether runs are adaptive (method §10) without `--adaptive`.
-    pub adaptive: bool,
     /// Re.
     pub re: f64,
     /// Be.
@@ -85,7 +83,6 @@ impl Scene {
                 order: 2,
                 tau: 0.02,
                 t_end: 10.0,
-                adaptive: false,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: false,
@@ -101,7 +98,6 @@ impl Scene {
                 order: 2,
                 tau: 0.01,
                 t_end: 5.0,
-                adaptive: false,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
@@ -119,12 +115,8 @@ impl Scene {
             Scene::Bunny => SceneDefaults {
                 mesh: "bunny:5k",
                 order: 2,
-                // The paper's run to its end state (§4.3, T = 1.4), adaptive from the
-                // paper's τ = 1e-5 so the burst is taken in small steps; `--adaptive off
-                // --t-end 1.5e-3` is the short fixed-τ run of the burst (150 steps).
                 tau: 1e-5,
-                t_end: 1.4,
-                adaptive: true,
+                t_end: 1.5e-3,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
@@ -159,18 +151,14 @@ impl Scene {
                 // more triangles (7,670 against 6,494 with the hold). With it, 12 h³ runs
                 // with E_kin decaying as at 6 h³ and E_H within 1.1 % of the 6 h³ run at
                 // t = 0.2 (measured, docs/results/adaptive.md, session 17): the cap doubles.
-                // 16 h³ (8/3 of the map's 6 h³) ran the whole T = 1.4 without a rejection
-                // in 3/4 of the steps (session 18), which puts the whole run within 30
-                // minutes on a 2-core laptop.
                 hold_momentum: true,
-                held_momentum_cap_scale: 8.0 / 3.0,
+                held_momentum_cap_scale: 2.0,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
                 order: 2,
                 tau: 1e-3,
                 t_end: 0.1,
-                adaptive: false,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,

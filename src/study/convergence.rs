@@ -90,8 +90,6 @@ pub fn convergence(
                 order: Some(order),
                 tau: Some(t_end / steps as f64),
                 steps: Some(steps),
-                // τ tied to h: fixed steps, whatever the scene's default.
-                adaptive: Some(false),
                 ..base.clone()
             },
             interrupt.clone(),

@@ -62,8 +62,6 @@ pub fn stability(
                     re: Some(re),
                     be: Some(be),
                     checkpoint_every: Some(steps),
-                    // The map is of fixed τ, whatever the scene's default.
-                    adaptive: Some(false),
                     ..scheme.clone()
                 };
                 let s = run_any(&dir, opts, interrupt.clone())?;

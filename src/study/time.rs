@@ -94,8 +94,6 @@ pub fn time_convergence(
             order: Some(study.order),
             tau: Some(span / steps as f64),
             steps: Some(steps),
-            // A τ-study compares fixed steps, whatever the scene's default.
-            adaptive: Some(false),
             ..study.base.clone()
         };
         let (s, run) = reused_or(&dir, opts, study.reuse, interrupt.clone(), run_state)?;

@@ -40,13 +40,22 @@ pub fn run_cmd(a: &RunArgs) -> Result<()> {
     let cfg = a.options()?.resolve()?;
     if !cfg.quiet {
         println!(
-            "fds-gpu: scenario {} | mesh {} | k = {} | τ = {} | T = {} ({} steps) | Re = {} | Be = {} | volume constraint {} | solver {}{}{} | out {}",
+            "fds-gpu: scenario {} | mesh {} | k = {} | {} | T = {} ({}) | Re = {} | Be = {} | volume constraint {} | solver {}{}{} | out {}",
             cfg.scenario.name(),
             cfg.mesh,
             cfg.order,
-            num(cfg.tau),
+            // An adaptive run's τ is only where the controller starts.
+            if cfg.adaptive {
+                format!("τ from {}", num(cfg.tau))
+            } else {
+                format!("τ = {}", num(cfg.tau))
+            },
             num(cfg.t_end),
-            cfg.steps,
+            if cfg.adaptive {
+                format!("adaptive, tol = {}", num(cfg.tol))
+            } else {
+                format!("{} steps", cfg.steps)
+            },
             cfg.re,
             cfg.be,
             if cfg.volume_constraint { "on" } else { "off" },

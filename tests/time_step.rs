@@ -597,3 +597,59 @@ fn hold_momentum_keeps_the_momenta_of_a_body_at_rest() {
     let (off, floor) = get(false);
     assert!(off.momentum_final.max(off.angular_momentum_final) > 1e3 * floor);
 }
+
+/// The drift correction's work (method §10, *the correction's work in the energy law*).
+/// From rest, a step that is asked for an area rate g and a volume rate Φ* is, as τ → 0,
+/// the M-projection of u = 0 onto {B u = (g, Φ*)}: with the impulses μ = (τp, τλ) it gives
+/// ½∫|u^{n+1}|² = ½ rᵀS⁻¹r, while the work W = τ(g∫p − λΦ*) that the step reports is
+/// rᵀS⁻¹r. So 2 ΔE_kin / W → 1, up to O(τ) (the bending force) and the O(deficit) change of
+/// the surface between S^n and S^{n+1}, here both ≤ 1e−4. A wrong sign or a missing term
+/// of W breaks it; the guard adds max(W, 0) to the bound, so W must be this work.
+#[test]
+fn the_drift_corrections_work_is_the_energy_it_puts_into_the_flow() {
+    use fds_gpu::fe::geometry::ReferenceElement;
+    use fds_gpu::mesh::builtin::{icosphere, ExactSurface};
+    use fds_gpu::mesh::Surface;
+    use fds_gpu::scheme::step::InvariantTargets;
+    use fds_gpu::scheme::{diagnostics, State, StepParams, Stepper};
+    let k = 2;
+    let re_el = ReferenceElement::new(k);
+    let mut s = Surface::new("p", icosphere(2), k, Some(ExactSurface::PerturbedSphere));
+    let n = s.velocity.n_nodes;
+    let mut st = State {
+        u: vec![[0.0; 3]; n],
+        y: vec![[0.0; 3]; n],
+        h: fds_gpu::scheme::curvature::discrete_mean_curvature(&s, &re_el).expect("curvature"),
+        p: vec![0.0; s.pressure.n_nodes],
+        ..Default::default()
+    };
+    let (area, volume) = fds_gpu::measure::area_volume(&s, &re_el).expect("measure");
+    let params = StepParams {
+        time_scheme: Default::default(),
+        tau: 1e-8,
+        re: 1.0,
+        be: 2.0,
+        volume_constraint: true,
+        mesh_diffusivity: Some(10.0),
+    };
+    let mut stepper = Stepper::new(&s, params).expect("stepper");
+    // Deficits of 1e−5 (area) and −1e−5 (volume): the rates are 1e−5/τ.
+    stepper.targets = Some(InvariantTargets {
+        area: area * (1.0 + 1e-5),
+        volume: volume * (1.0 - 1e-5),
+    });
+    let report = stepper.step(&mut s, &mut st).expect("step");
+    let d = diagnostics(&s, &re_el, &st, 1.0, 2.0).expect("diagnostics");
+    let half_u2 = d.e_total - d.e_helfrich;
+    let w = report.correction_work;
+    eprintln!(
+        "½∫|u|² = {half_u2:.6e}, W = {w:.6e}, ratio {:.6}",
+        2.0 * half_u2 / w
+    );
+    assert!(w > 0.0, "the work from rest is positive: {w}");
+    assert!(
+        (2.0 * half_u2 / w - 1.0).abs() < 1e-3,
+        "2 ΔE_kin / W = {} (½∫|u|² = {half_u2:e}, W = {w:e})",
+        2.0 * half_u2 / w
+    );
+}

@@ -172,6 +172,16 @@ impl Run {
             let lag = ((growth * t1 - g1 * tau) / (t1 - tau)).max(0.0);
             bound = bound.max(lag.min(self.config.max_energy_growth));
         }
+        // The drift correction is a forcing of the model (method §10): the energy its
+        // constraint forces put into the flow is allowed on top, up to the cap. Its impulse
+        // does not vanish as τ → 0, so without it a step after a sizeable deficit can be
+        // rejected at every τ (measured with `--energy-law scheme`: bunny:5k at the cap
+        // 16 h³, t = 0.078, E_total +1.90e−3 at τ → 0 against a work of 2.62e−3 and a
+        // bound of 1.35e−3). `tests/time_step.rs` checks that W is this work.
+        let work = r.correction_work.max(0.0) / prev.abs().max(f64::MIN_POSITIVE);
+        if work > 0.0 {
+            bound = (bound + work).min(self.config.max_energy_growth.max(bound));
+        }
         // The relative 1e−9 keeps a bound extrapolated from the attempt itself (then equal to
         // its growth up to rounding) from rejecting it.
         if d.e_total_law().is_nan() || growth > bound * (1.0 + 1e-9) + ENERGY_ROUND_OFF {
@@ -179,7 +189,16 @@ impl Run {
             self.control.trip_tau = tau;
             return Err(Trip {
                 why: format!(
-                    "E_total grew from {prev:e} to {e_new:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}"
+                    "E_total grew from {prev:e} to {e_new:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}{} (½∫|u|² {:.6e} → {:.6e}, E_H {:.6e} → {:.6e})",
+                    if work > 0.0 {
+                        format!(" (with the drift correction's work {work:.3e})")
+                    } else {
+                        String::new()
+                    },
+                    self.diag.e_total - self.diag.e_helfrich,
+                    d.e_total - d.e_helfrich,
+                    self.diag.e_total_law() - (self.diag.e_total - self.diag.e_helfrich),
+                    e_new - (d.e_total - d.e_helfrich),
                 ),
                 energy: Some(growth / bound.max(f64::MIN_POSITIVE)),
             });

@@ -167,6 +167,11 @@ pub struct StepReport {
     pub u_l1: f64,
     /// ‖div_P u^{n+1}‖_{L²(S^n)}.
     pub div_error: f64,
+    /// τ (g ∫p − λ Φ*): the work of the drift correction's constraint forces on the flow
+    /// in this step, in units of ½∫|u|² (method §10); 0 without drift correction. Testing
+    /// (M) with u^{n+1} puts it beside the dissipation in the step's energy identity, and it
+    /// does not vanish as τ → 0 (τp and τλ are impulses there).
+    pub correction_work: f64,
     /// Seconds: assembly (kernel + scatter), factorization, solve, other.
     pub seconds: [f64; 4],
 }
@@ -510,6 +515,8 @@ impl Stepper {
     ) -> Result<StepReport, StepError> {
         let t0 = Instant::now();
         let mut volume_rate = 0.0;
+        // (g, ∫q_j) of the drift correction, for its work after the solve.
+        let mut area_rate = None;
         if let Some(tg) = self.targets {
             // Spread over the horizon t_c ≥ max(τ, τ_{n−1}): the deficit is the last steps'
             // drift, and a retry with a much smaller τ must not ask for deficit/τ (measured:
@@ -526,10 +533,12 @@ impl Stepper {
                 }
             };
             let nv = surface.velocity.n_nodes;
-            for (j, w) in pressure_integrals(surface, &self.re)?.iter().enumerate() {
+            let weights = pressure_integrals(surface, &self.re)?;
+            for (j, w) in weights.iter().enumerate() {
                 self.rhs[FIELDS * nv + j] += g * w;
             }
             volume_rate = vr;
+            area_rate = Some((g, weights));
         }
         let t1 = Instant::now();
         // With reuse on, this keeps the last LU unless a refactorization is due.
@@ -589,6 +598,11 @@ impl Stepper {
         let (div, ul1) = divergence_error(surface, &self.re, &state.u)?;
         report.div_error = div;
         report.u_l1 = ul1;
+        if let Some((g, weights)) = &area_rate {
+            // (M) tested with u^{n+1}: −τ(p, div_P u) = −τ g ∫p and −τλ(ν, u) = −τλ Φ*.
+            let int_p: f64 = weights.iter().zip(&state.p).map(|(w, p)| w * p).sum();
+            report.correction_work = p.tau * (g * int_p - lambda * volume_rate);
+        }
         state.lambda = lambda;
         state.step += 1;
         state.t += p.tau;

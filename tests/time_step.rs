@@ -170,6 +170,39 @@ fn volume_constraint_holds_volume() {
     );
 }
 
+/// `--exact-volume` (method §10, *Exact volume*): λ makes the enclosed volume of the new
+/// surface itself equal V^n, so over 100 steps of τ = 1e−2 (perturbed-sphere:1) the volume
+/// stays at V⁰ to round-off (each step's secant stops at 1e−15 relative; the bound allows
+/// 100 steps of that and the quadrature's summation), while the paper's linearized
+/// constraint drifts by O(τ²) per step: at least 1e−6 here. E_H(T) may differ by the O(τ)
+/// change of λ only (a first-order scheme's error): within 5 %.
+#[test]
+fn exact_volume_holds_the_enclosed_volume_to_round_off() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = |exact: bool, out: &str| RunOptions {
+        exact_volume: Some(exact),
+        out: Some(tmp.path().join(out)),
+        ..opts("perturbed-sphere", "perturbed-sphere:1", 1e-2, 100, true)
+    };
+    let lin = run(&tmp.path().join("lin"), o(false, "lin"));
+    let exact = run(&tmp.path().join("exact"), o(true, "exact"));
+    let dv = |d: &str| {
+        Csv::read(&tmp.path().join(d).join("diagnostics.csv"))
+            .col("d_volume")
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v.abs()))
+    };
+    let (dv_lin, dv_exact) = (dv("lin"), dv("exact"));
+    println!("max ΔV: linearized {dv_lin:e}, exact {dv_exact:e}");
+    assert!(dv_exact <= 1e-12, "max ΔV with --exact-volume {dv_exact:e}");
+    assert!(
+        dv_lin >= 1e-6,
+        "the linearized constraint's drift {dv_lin:e}"
+    );
+    let rel = (exact.e_helfrich_final - lin.e_helfrich_final).abs() / lin.e_helfrich_final;
+    assert!(rel < 0.05, "E_H(T) moved by {rel:e}");
+}
+
 /// First order in τ on a fixed mesh: the Killing scene on sphere:1 (k = 2) to T = 0.5,
 /// against τ = 5e−4. Euler's error is O(τ), so the EOC of u(T), E_H(T) and E_kin(T) must
 /// be ≥ 0.8 (the bound). The nodal positions X(T) are not asserted: the BGN

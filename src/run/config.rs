@@ -200,6 +200,13 @@ pub struct RunOptions {
     /// accumulates): on or off (default: the scene's; on for the bunny, off for the others).
     #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub hold_momentum: Option<bool>,
+    /// The volume constraint on the new surface itself (method §10, *Exact volume*): λ is
+    /// chosen so that the enclosed volume of X^{n+1} is V^n + τΦ* to round-off (a few
+    /// secant steps on the discrete volume, a cubic in λ), instead of the paper's
+    /// linearized ∫_{S^n} u·ν = Φ*, which leaves an O(τ²) volume error per step; BDF1
+    /// only: on or off (default off, the paper's).
+    #[arg(long, value_parser = on_off, value_name = "on|off")]
+    pub exact_volume: Option<bool>,
     /// Which energy the energy law checks (method §10): `surface` takes E_H from the
     /// curvature of the new surface itself (one extra mass solve per step; free of the
     /// semi-implicit lag of the step's H, but moved by remeshing), `scheme` from the step's
@@ -357,6 +364,9 @@ pub struct RunConfig {
     /// ∫u and ∫x × u held at their initial values.
     #[serde(default)]
     pub hold_momentum: bool,
+    /// λ holds the enclosed volume of the new surface itself.
+    #[serde(default)]
+    pub exact_volume: bool,
     /// The energy the energy law checks.
     #[serde(default)]
     pub energy_law: EnergyLaw,
@@ -578,6 +588,21 @@ impl RunOptions {
             PathBuf::from(format!("runs/{}-{ts}", scene.name()))
         });
         let vc = self.volume_constraint.unwrap_or(d.volume_constraint);
+        let exact_volume = self.exact_volume.unwrap_or(false);
+        if exact_volume && !vc {
+            return Err(ConfigError::Invalid {
+                name: "exact-volume",
+                value: "on".into(),
+                why: "it makes λ hold the volume, so it needs --volume-constraint on".into(),
+            });
+        }
+        if exact_volume && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2) {
+            return Err(ConfigError::Invalid {
+                name: "exact-volume",
+                value: "on".into(),
+                why: "it is built for the bdf1 step only (--time-scheme bdf1)".into(),
+            });
+        }
         Ok(RunConfig {
             scenario: scene,
             mesh,
@@ -615,6 +640,7 @@ impl RunOptions {
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),
             hold_momentum: self.hold_momentum.unwrap_or(d.hold_momentum),
+            exact_volume,
             // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
             energy_law: self.energy_law.unwrap_or(if mesh_diffusivity.is_some() {
                 d.rate_form_energy_law

@@ -155,7 +155,7 @@ fn momentum_target(
 /// time stepping, the guard's bounds and the output may differ.
 fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Result<(), RunError> {
     let unset_or = |v: Option<f64>| v.map_or_else(|| "unset".to_string(), |v| v.to_string());
-    let fields: [(&'static str, String, String); 14] = [
+    let fields: [(&'static str, String, String); 15] = [
         (
             "scenario",
             format!("{:?}", ck.scenario),
@@ -193,6 +193,11 @@ fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Resu
             "hold-momentum",
             ck.hold_momentum.to_string(),
             run.hold_momentum.to_string(),
+        ),
+        (
+            "exact-volume",
+            ck.exact_volume.to_string(),
+            run.exact_volume.to_string(),
         ),
     ];
     match fields.into_iter().find(|(_, a, b)| a != b) {
@@ -367,6 +372,7 @@ impl Run {
         });
         stepper.targets = targets(&config, &diag0);
         stepper.momentum = momentum_target(&config, &diag0);
+        stepper.exact_volume = config.exact_volume;
         let (csv, frames) = open_outputs(&config)?;
         let tau_cap = stability_cap(&config, &surface);
         if config.adaptive && config.tau_max <= 0.0 {
@@ -446,6 +452,7 @@ impl Run {
         let (mut stepper, backend, mut notices) = machinery(&config, &surface, params)?;
         stepper.targets = checkpoint_targets(&config, &ck);
         stepper.momentum = momentum_target(&config, &ck.diag0);
+        stepper.exact_volume = config.exact_volume;
         let ck_step = ck.state.step;
         let mut state = ck.state;
         state.step = 0;
@@ -544,6 +551,7 @@ impl Run {
         stepper.params.tau = ck.tau;
         stepper.targets = checkpoint_targets(&config, &ck);
         stepper.momentum = momentum_target(&config, &ck.diag0);
+        stepper.exact_volume = config.exact_volume;
         let mut curvature = crate::scheme::curvature::MeanCurvature::default();
         let diag = state_diagnostics(&config, &surface, &re_el, &ck.state, &mut curvature)?;
         let csv = CsvWriter::resume(&dir.join("diagnostics.csv"), ck.state.step)?;
@@ -758,6 +766,7 @@ impl Run {
         // over the next steps (at the rate jump/t_c, the drift horizon).
         self.stepper.targets = targets(&self.config, &self.diag0);
         self.stepper.momentum = momentum_target(&self.config, &self.diag0);
+        self.stepper.exact_volume = self.config.exact_volume;
         let e = &mut self.extrema;
         e.remesh_events += 1;
         e.remesh_splits += stats.splits;

@@ -262,6 +262,9 @@ pub struct Stepper {
     /// The momenta ∫u, ∫x × u that every step's u is brought back to on S^{n+1} (None: u
     /// as solved; method §5, *Momentum*).
     pub momentum: Option<super::momentum::Momenta>,
+    /// λ makes the enclosed volume of X^{n+1} itself hit its target, not the linearized
+    /// ∫u·ν on S^n (method §10, *Exact volume*; BDF1 only; `--exact-volume`).
+    pub exact_volume: bool,
     last_scatter_s: f64,
 }
 
@@ -306,6 +309,7 @@ impl Stepper {
             params,
             targets: None,
             momentum: None,
+            exact_volume: false,
             last_scatter_s: 0.0,
         })
     }
@@ -568,6 +572,10 @@ impl Stepper {
                 report.lambda_guarded = true;
             } else {
                 lambda = (volume_rate - phi0) / phid;
+                if self.exact_volume && coefficients.is_none() {
+                    lambda =
+                        self.exact_volume_lambda(surface, lambda, p.tau * phid, volume_rate)?;
+                }
             }
             let (x0, xd) = self.rhs.split_at_mut(n);
             for (a, b) in x0.iter_mut().zip(xd.iter()) {
@@ -576,7 +584,10 @@ impl Stepper {
         }
         let x = &self.rhs[..n];
         report.lambda = lambda;
-        report.phi = (dotw(x) - volume_rate).abs();
+        // The linearized volume rate ∫_{S^n} u·ν that λ met (or, with the exact volume, that
+        // λ's correction moved off by O(τ)).
+        let phi_lin = dotw(x);
+        report.phi = (phi_lin - volume_rate).abs();
         let nv = surface.velocity.n_nodes;
         if self.params.time_scheme == TimeScheme::Bdf2 {
             // The history one step further back: Y^{n−1}, u^{n−2}, τ_{n−2}.
@@ -601,7 +612,7 @@ impl Stepper {
         if let Some((g, weights)) = &area_rate {
             // (M) tested with u^{n+1}: −τ(p, div_P u) = −τ g ∫p and −τλ(ν, u) = −τλ Φ*.
             let int_p: f64 = weights.iter().zip(&state.p).map(|(w, p)| w * p).sum();
-            report.correction_work = p.tau * (g * int_p - lambda * volume_rate);
+            report.correction_work = p.tau * (g * int_p - lambda * phi_lin);
         }
         state.lambda = lambda;
         state.step += 1;
@@ -620,6 +631,62 @@ impl Stepper {
 }
 
 impl Stepper {
+    /// λ such that the enclosed volume of X^n + Y₀ + λ Y_δ is V^n + τ Φ*, with Y₀ and Y_δ
+    /// the node motions of the two solves (in `rhs`) and Φ* the volume rate asked for (0, or
+    /// the drift correction's). The linearized λ meets ∫_{S^n} u·ν = Φ*, which leaves an
+    /// O(τ²) volume error per step (the surface's curvature of the motion); the discrete
+    /// volume is a cubic polynomial in λ, so a few secant steps from the linearized λ
+    /// (slope τ Φ_δ, the linearized one) make it exact to round-off. Hand-written: a scalar
+    /// root of a cubic on a bracket-free well-conditioned start needs no crate.
+    fn exact_volume_lambda(
+        &self,
+        surface: &mut Surface,
+        lambda_lin: f64,
+        slope_lin: f64,
+        volume_rate: f64,
+    ) -> Result<f64, StepError> {
+        let n = self.pattern.n;
+        let nv = surface.velocity.n_nodes;
+        let (_, v_n) = crate::measure::area_volume(surface, &self.re)
+            .ok_or(DegenerateElement { element: 0 })?;
+        let target = v_n + self.params.tau * volume_rate;
+        let x_n = surface.nodes.clone();
+        let (x0, xd) = self.rhs.split_at(n);
+        let mut volume_at = |lambda: f64| -> Option<f64> {
+            for (g, x) in surface.nodes.iter_mut().enumerate().take(nv) {
+                let b = FIELDS * g + field::Y;
+                for c in 0..3 {
+                    x[c] = x_n[g][c] + x0[b + c] + lambda * xd[b + c];
+                }
+            }
+            crate::measure::area_volume(surface, &self.re).map(|(_, v)| v - target)
+        };
+        // Secant steps; a degenerate trial surface keeps the best λ so far (at worst the
+        // linearized one).
+        let tol = 1e-15 * target.abs();
+        let mut best = (lambda_lin, f64::INFINITY);
+        if let Some(f0) = volume_at(lambda_lin) {
+            best = (lambda_lin, f0);
+            let (mut l0, mut f0) = (lambda_lin, f0);
+            let mut l1 = l0 - f0 / slope_lin;
+            for _ in 0..8 {
+                let Some(f1) = volume_at(l1) else { break };
+                if f1.abs() < best.1.abs() {
+                    best = (l1, f1);
+                }
+                if f1.abs() <= tol || f1 == f0 {
+                    break;
+                }
+                let l2 = l1 - f1 * (l1 - l0) / (f1 - f0);
+                (l0, f0) = (l1, f1);
+                l1 = l2;
+            }
+        }
+        let lambda = best.0;
+        surface.nodes = x_n;
+        Ok(lambda)
+    }
+
     /// The drift correction's rates of the BDF2 step (method §11): the BDF2 derivative at
     /// t_{n+1} of area and volume that lands on the targets, (α₀ (A⁰ − A^n)/τ_c −
     /// α₂ (A^n − A^{n−1})/τ) over |S*| for (D), and the same for the volume as λ's target of

@@ -172,8 +172,8 @@ fn volume_constraint_holds_volume() {
 
 /// `--exact-volume` (method §10, *Exact volume*): λ makes the enclosed volume of the new
 /// surface itself equal V^n, so over 100 steps of τ = 1e−2 (perturbed-sphere:1) the volume
-/// stays at V⁰ to round-off (each step's secant stops at 1e−15 relative; the bound allows
-/// 100 steps of that and the quadrature's summation), while the paper's linearized
+/// stays at V⁰ to round-off (each step's secant stops at the volume's round-off, 16ε max|x|
+/// |S|/3 ≈ 5e−15 of |Ω| here; the bound allows 100 steps of that), while the paper's linearized
 /// constraint drifts by O(τ²) per step: at least 1e−6 here. E_H(T) may differ by the O(τ)
 /// change of λ only (a first-order scheme's error): within 5 %.
 #[test]
@@ -181,6 +181,7 @@ fn exact_volume_holds_the_enclosed_volume_to_round_off() {
     let tmp = tempfile::tempdir().unwrap();
     let o = |exact: bool, out: &str| RunOptions {
         exact_volume: Some(exact),
+        mesh_diffusivity: Some(10.0),
         out: Some(tmp.path().join(out)),
         ..opts("perturbed-sphere", "perturbed-sphere:1", 1e-2, 100, true)
     };
@@ -685,4 +686,27 @@ fn the_drift_corrections_work_is_the_energy_it_puts_into_the_flow() {
         "2 ΔE_kin / W = {} (½∫|u|² = {half_u2:e}, W = {w:e})",
         2.0 * half_u2 / w
     );
+}
+
+/// `--exact-volume` at a τ where the linearized λ's volume error, O(τ²), is below the
+/// volume's round-off: there is nothing to correct, and λ must be the linearized one bit for
+/// bit. A secant step on round-off alone divides noise by the slope τΦ_δ = O(τ²) (measured
+/// before this guard: bunny:5k at τ = 1e−14, λ = −1.2e13 and an impulse λτ that raised
+/// ½∫|u|² by 1.4e−3).
+#[test]
+fn exact_volume_leaves_round_off_alone_at_tiny_steps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = |exact: bool, out: &str| RunOptions {
+        exact_volume: Some(exact),
+        mesh_diffusivity: Some(10.0),
+        out: Some(tmp.path().join(out)),
+        ..opts("perturbed-sphere", "perturbed-sphere:1", 1e-13, 3, true)
+    };
+    run(&tmp.path().join("lin"), o(false, "lin"));
+    run(&tmp.path().join("exact"), o(true, "exact"));
+    let col = |d: &str, c: &str| Csv::read(&tmp.path().join(d).join("diagnostics.csv")).col(c);
+    for c in ["lambda", "e_kinetic", "volume"] {
+        assert_eq!(col("lin", c), col("exact", c), "column {c}");
+    }
+    assert!(col("lin", "lambda")[1] != 0.0, "λ is active");
 }

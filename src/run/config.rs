@@ -596,6 +596,17 @@ impl RunOptions {
                 why: "it makes λ hold the volume, so it needs --volume-constraint on".into(),
             });
         }
+        if exact_volume && mesh_diffusivity.is_none() {
+            // Measured: perturbed-sphere:1 at τ = 1e−13, ½∫|u|² 0 → 2e16 in the first step.
+            return Err(ConfigError::Invalid {
+                name: "exact-volume",
+                value: "on".into(),
+                why: "it needs the rate form of BGN (--mesh-diffusivity D, or --adaptive): with \
+                      the paper's (K) the nodes' tangential jump changes the volume by an amount \
+                      that does not shrink with τ, and λ would undo it with a velocity ∝ 1/τ"
+                    .into(),
+            });
+        }
         if exact_volume && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2) {
             return Err(ConfigError::Invalid {
                 name: "exact-volume",

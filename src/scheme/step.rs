@@ -7,7 +7,7 @@ use crate::assembly::element_loop::{
 use crate::assembly::pattern::Pattern;
 use crate::assembly::scalar::DegenerateElement;
 use crate::assembly::step::{field, Bdf2Coefficients, KernelParams, StepLayout, FIELDS};
-use crate::fe::geometry::{ReferenceElement, Vec3};
+use crate::fe::geometry::{norm, ReferenceElement, Vec3};
 use crate::mesh::Surface;
 use crate::solve::{ReuseStats, ReusingSolver, SolveError, SolverConfig};
 use rayon::prelude::*;
@@ -647,9 +647,17 @@ impl Stepper {
     ) -> Result<f64, StepError> {
         let n = self.pattern.n;
         let nv = surface.velocity.n_nodes;
-        let (_, v_n) = crate::measure::area_volume(surface, &self.re)
+        let (area, v_n) = crate::measure::area_volume(surface, &self.re)
             .ok_or(DegenerateElement { element: 0 })?;
         let target = v_n + self.params.tau * volume_rate;
+        // The round-off of a computed volume, (1/3)Σ da x·ν: ε times the sum of the terms'
+        // sizes, at most max|x| |S| / 3, with a margin for the sum's length and the nodes'
+        // own rounding. The linearized λ's volume error is O(τ²): at small τ it falls below
+        // this, and a secant step on round-off alone divides noise by the slope τΦ_δ = O(τ²)
+        // (measured, bunny:5k at t = 0.081: λ = −1.2e13 at τ = 1e−14, λτ = −0.12, an impulse
+        // that raised ½∫|u|² by 1.4e−3; at τ = 1.5e−11 λ alternated ±1e7 from step to step).
+        let x_max = surface.nodes.iter().map(|x| norm(*x)).fold(0.0, f64::max);
+        let roundoff = 16.0 * f64::EPSILON * x_max * area / 3.0;
         let x_n = surface.nodes.clone();
         let (x0, xd) = self.rhs.split_at(n);
         let mut volume_at = |lambda: f64| -> Option<f64> {
@@ -661,20 +669,21 @@ impl Stepper {
             }
             crate::measure::area_volume(surface, &self.re).map(|(_, v)| v - target)
         };
-        // Secant steps; a degenerate trial surface keeps the best λ so far (at worst the
-        // linearized one).
-        let tol = 1e-15 * target.abs();
+        // Secant steps to round-off; a degenerate trial surface keeps the best λ so far (at
+        // worst the linearized one).
         let mut best = (lambda_lin, f64::INFINITY);
         if let Some(f0) = volume_at(lambda_lin) {
             best = (lambda_lin, f0);
             let (mut l0, mut f0) = (lambda_lin, f0);
             let mut l1 = l0 - f0 / slope_lin;
-            for _ in 0..8 {
+            // Nothing above round-off to correct: the linearized λ stays.
+            let iterations = if f0.abs() <= roundoff { 0 } else { 8 };
+            for _ in 0..iterations {
                 let Some(f1) = volume_at(l1) else { break };
                 if f1.abs() < best.1.abs() {
                     best = (l1, f1);
                 }
-                if f1.abs() <= tol || f1 == f0 {
+                if f1.abs() <= roundoff || f1 == f0 {
                     break;
                 }
                 let l2 = l1 - f1 * (l1 - l0) / (f1 - f0);

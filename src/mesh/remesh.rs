@@ -57,6 +57,14 @@ pub struct RemeshParams {
     /// Flip an edge when a triangle beside it has q_T (longest/shortest edge) above this
     /// and the flip lowers the larger q_T of the pair.
     pub q_t_max: f64,
+    /// Collapse the shortest edge of every triangle whose q_T is above this (a needle) onto
+    /// one of its ends (f64::MAX: never). See `Work::collapse_pass`.
+    #[serde(default = "no_needles")]
+    pub q_needle: f64,
+}
+
+fn no_needles() -> f64 {
+    f64::MAX
 }
 
 impl RemeshParams {
@@ -85,6 +93,7 @@ impl RemeshParams {
             l_merge: Some(l_lo * SPLIT_HYSTERESIS),
             // f64::MAX, not ∞: the checkpoint header is JSON, where ∞ has no spelling.
             q_t_max: f64::MAX,
+            q_needle: f64::MAX,
         }
     }
 }
@@ -362,15 +371,72 @@ impl<'a> Work<'a> {
         vt
     }
 
-    fn collapse_pass(&mut self, l_lo: f64, l_hi: f64) -> usize {
+    /// Triangle t's chart with its vertex i moved from `from` to `to` (a short distance,
+    /// outside t): the old P_k map of t continued polynomially, the new vertex at the
+    /// barycentric coordinates of `to` in t's flat plane (least squares; some negative).
+    /// `None` for a projected chart (there is no single polynomial to continue).
+    fn moved_chart(&self, t: usize, i: usize, from: Vec3, to: Vec3) -> Option<Chart> {
+        let Chart::Exact { old, bary } = &self.charts[t] else {
+            return None;
+        };
+        let v = self.tris[t];
+        let p = |l: usize| if l == i { from } else { self.pos[v[l]] };
+        let (e0, e1, e2) = (sub(p(1), p(0)), sub(p(2), p(0)), sub(to, p(0)));
+        let (d00, d01, d11) = (dot(e0, e0), dot(e0, e1), dot(e1, e1));
+        let (d20, d21) = (dot(e2, e0), dot(e2, e1));
+        let den = d00 * d11 - d01 * d01;
+        if den.abs() <= f64::EPSILON * d00 * d11 {
+            return None;
+        }
+        let b1 = (d11 * d20 - d01 * d21) / den;
+        let b2 = (d00 * d21 - d01 * d20) / den;
+        let mut new = *bary;
+        new[i] = mix3([1.0 - b1 - b2, b1, b2], *bary);
+        Some(Chart::Exact {
+            old: *old,
+            bary: new,
+        })
+    }
+
+    fn collapse_pass(&mut self, l_lo: f64, l_hi: f64, q_needle: f64) -> usize {
         // The edges of every triangle whose h_T (longest edge) fell below l_lo, shortest
         // first (q_S is a ratio of h_T, so that is what must stay above l_lo), and every edge
         // of a vertex of valence 3 (a vertex with three triangles is a pyramid tip: on the
         // bunny the flow sharpened one into a spike, H = 52, |u| = 70, and τ fell to 1e−7;
         // measured). When one cannot be collapsed (link condition, valence, fold-over, a new
         // edge above l_hi) the next is tried.
+        //
+        // And the shortest edge of every needle (q_T > q_needle): BGN's tangential motion
+        // squeezes the two vertices of an edge together where the flow compresses the mesh
+        // across split edges (bunny:5k, 15 h³: q_T max 5 → 54 over t = 0.01 … 0.08, pairs of
+        // needles on one short edge between split vertices), and the rate form's stiff mode
+        // there raises the surface's E_H at any τ (dE_H/dt → +2.4e6 as τ → 0, measured),
+        // which stalls the energy law. A needle's edge is collapsed onto one of its ends (a
+        // half-edge collapse): the kept end's triangles are untouched, and those of the
+        // removed end keep their old P_k map, continued polynomially by the edge's length to
+        // the kept end (`moved_chart`). Re-covering them by projection, as the other
+        // collapses do, bent a curved element on the bunny (min √g 1.1e−4 → 1.4e−6) and moved
+        // E_total by 4.3 % in one event (docs/probes/needle-collapse.patch, measured).
         let vt0 = self.vertex_tris();
         let tip = |v: usize| vt0[v].len() == 3;
+        let needles: BTreeSet<(usize, usize)> = if q_needle < f64::MAX {
+            self.tris
+                .iter()
+                .filter(|t| self.q_t(**t) > q_needle)
+                .map(|t| {
+                    let e = (0..3)
+                        .min_by(|&x, &y| {
+                            self.edge_len(t[x], t[(x + 1) % 3])
+                                .total_cmp(&self.edge_len(t[y], t[(y + 1) % 3]))
+                        })
+                        .unwrap_or(0);
+                    let (a, b) = (t[e], t[(e + 1) % 3]);
+                    (a.min(b), a.max(b))
+                })
+                .collect()
+        } else {
+            BTreeSet::new()
+        };
         let mut edges: Vec<(usize, usize)> = self
             .tris
             .iter()
@@ -380,6 +446,7 @@ impl<'a> Work<'a> {
                     .map(move |e| (t[e].min(t[(e + 1) % 3]), t[e].max(t[(e + 1) % 3])))
                     .filter(move |&(a, b)| small || tip(a) || tip(b))
             })
+            .chain(needles.iter().copied())
             .collect::<BTreeSet<_>>()
             .into_iter()
             .collect();
@@ -445,10 +512,13 @@ impl<'a> Work<'a> {
             let mut bm = [0.0; 3];
             bm[ia] = 0.5;
             bm[ib] = 0.5;
+            let needle = needles.contains(&(a, b));
             let places: Vec<OldPoint> = if nb.len() == 3 {
                 vec![self.at[a]]
             } else if na.len() == 3 {
                 vec![self.at[b]]
+            } else if needle {
+                vec![self.at[a], self.at[b]]
             } else {
                 vec![self.locate(shared[0], bm), self.at[a], self.at[b]]
             };
@@ -489,14 +559,25 @@ impl<'a> Work<'a> {
                 .collect::<BTreeSet<_>>()
                 .into_iter()
                 .collect();
+            let b_pos = self.pos[b];
             for &t in &ring {
                 touched[t] = true;
                 if shared.contains(&t) {
                     dead_tri[t] = true;
                     continue;
                 }
+                let chart = if needle {
+                    // The end of this triangle that moves (a from old_pos, or b renamed a).
+                    let v = self.tris[t];
+                    let i = (0..3).find(|&i| v[i] == a || v[i] == b).unwrap_or(0);
+                    let from = if v[i] == a { old_pos } else { b_pos };
+                    self.moved_chart(t, i, from, self.pos[a])
+                        .unwrap_or_else(|| Chart::Project(olds.clone()))
+                } else {
+                    Chart::Project(olds.clone())
+                };
                 self.tris[t] = self.tris[t].map(|w| if w == b { a } else { w });
-                self.charts[t] = Chart::Project(olds.clone());
+                self.charts[t] = chart;
             }
             self.alive[b] = false;
             count += 1;
@@ -663,6 +744,7 @@ pub fn remesh(
     stats.collapses += w.collapse_pass(
         l_merge,
         params.l_split.unwrap_or(params.l_hi).min(params.l_hi),
+        params.q_needle,
     );
     stats.flips += w.flip_pass(params.q_t_max);
     if !stats.any() {
@@ -821,6 +903,7 @@ mod tests {
                 l_merge: None,
                 l_lo: 0.0,
                 q_t_max: f64::INFINITY,
+                q_needle: f64::MAX,
             };
             let f = Fields {
                 vectors: vec![s.nodes.clone()],
@@ -858,6 +941,7 @@ mod tests {
             l_lo: 0.0,
             l_merge: None,
             q_t_max: f64::INFINITY,
+            q_needle: f64::MAX,
         };
         assert!(remesh(&s, &with(1.01 * h, Some(0.8 * h)), &Fields::default()).is_none());
         let (_, _, hyst) = remesh(&s, &with(0.99 * h, Some(0.8 * h)), &Fields::default())
@@ -885,6 +969,7 @@ mod tests {
             l_lo,
             l_merge,
             q_t_max: f64::MAX,
+            q_needle: f64::MAX,
         };
         let f = Fields::default();
         assert!(remesh(&s, &with(0.99 * h_min, Some(1.2 * h_min)), &f).is_none());
@@ -901,6 +986,128 @@ mod tests {
             "an edge of {h_after} > l_split = {}",
             1.5 * h
         );
+    }
+
+    /// A needle pair (edge (a, b) of sphere:2 split at 4 % of its length from a, so that the
+    /// two triangles on a–m have q_T ≈ 25) is collapsed onto one end and the triangulation is
+    /// the original one again. The kept end's triangles keep their P_k nodes exactly, the
+    /// others' come from their old maps continued over the short edge, so the surface moves
+    /// by far less than the needles' area: |ΔA| below the needles' area, ΔV likewise, and a
+    /// field equal to X stays X on the new nodes. Without `q_needle` nothing happens (the
+    /// needles are larger than l_lo).
+    #[test]
+    fn a_needle_is_collapsed_onto_one_end() {
+        let k = 2;
+        let (s0, _) = crate::mesh::load::load_surface("sphere:2", k).unwrap();
+        let mut flat = s0.flat.clone();
+        let (a, b) = (flat.triangles[0][0], flat.triangles[0][1]);
+        let m = flat.vertices.len();
+        let (pa, pb) = (flat.vertices[a], flat.vertices[b]);
+        let x = std::array::from_fn::<f64, 3, _>(|c| pa[c] + 0.04 * (pb[c] - pa[c]));
+        flat.vertices.push(x.map(|v| v / norm(x)));
+        let mut tris = Vec::new();
+        for t in &flat.triangles {
+            match (0..3).find(|&i| {
+                let (p, q) = (t[i], t[(i + 1) % 3]);
+                (p, q) == (a, b) || (p, q) == (b, a)
+            }) {
+                Some(i) => {
+                    let (p, q, r) = (t[i], t[(i + 1) % 3], t[(i + 2) % 3]);
+                    tris.push([p, m, r]);
+                    tris.push([m, q, r]);
+                }
+                None => tris.push(*t),
+            }
+        }
+        flat.triangles = tris;
+        let s = Surface::new("needle", flat, k, s0.exact);
+        let flat_m = |s: &Surface| s.flat.vertices[m];
+        let q_max = |s: &Surface| s.triangle_quality().iter().cloned().fold(0.0, f64::max);
+        assert!(q_max(&s) > 20.0, "the needles' q_T {}", q_max(&s));
+        let (h, q_s, _) = s.edge_stats();
+        let p = RemeshParams {
+            l_hi: 2.0 * h,
+            l_split: None,
+            l_lo: 0.5 * h / q_s,
+            l_merge: None,
+            q_t_max: f64::MAX,
+            q_needle: f64::MAX,
+        };
+        let f = Fields {
+            vectors: vec![s.nodes.clone()],
+            scalars: vec![],
+            pressure: vec![],
+        };
+        assert!(remesh(&s, &p, &f).is_none(), "no needle collapse asked for");
+        let (r, g, st) = remesh(
+            &s,
+            &RemeshParams {
+                q_needle: 10.0,
+                ..p
+            },
+            &f,
+        )
+        .expect("the needles are collapsed");
+        assert_eq!(st.collapses, 1, "{st:?}");
+        assert_eq!(r.flat.triangles.len(), s0.flat.triangles.len());
+        closed_manifold(&r);
+        assert!(
+            q_max(&r) < 0.5 * q_max(&s),
+            "q_T {} → {}",
+            q_max(&s),
+            q_max(&r)
+        );
+        // The needles' area: two triangles of base |a m| and height about |a b| sin 60°.
+        let needles = 0.04 * norm(sub(pb, pa)).powi(2) * 0.9;
+        let ((a0, v0), (a1, v1)) = (av(&s), av(&r));
+        assert!(
+            (a1 - a0).abs() < needles,
+            "area {a0} → {a1}, needles {needles}"
+        );
+        assert!((v1 - v0).abs() < needles, "volume {v0} → {v1}");
+        for (x, y) in r.nodes.iter().zip(&g.vectors[0]) {
+            assert!(norm(sub(*x, *y)) < 1e-13, "field X ≠ X: {x:?} {y:?}");
+        }
+        // The kept end's other triangles keep their P_k nodes, up to the nodes on an edge they
+        // share with a continued triangle (numbered from whichever comes first): those move
+        // by the continued map's error, which must be far below the needle's size |a m|.
+        let kept = r
+            .flat
+            .vertices
+            .iter()
+            .position(|v| *v == pa || *v == flat_m(&s));
+        let kept_pos = r.flat.vertices[kept.expect("one end is kept")];
+        let s_am = norm(sub(pa, flat_m(&s)));
+        let mut old_cells: Vec<Vec<Vec3>> = Vec::new();
+        let mut nodes = Vec::new();
+        for t in 0..s.n_cells() {
+            s.cell_nodes(t, &mut nodes);
+            if nodes[..3].contains(&kept_pos) {
+                old_cells.push(nodes.clone());
+            }
+        }
+        let mut same = 0;
+        for t in 0..r.n_cells() {
+            r.cell_nodes(t, &mut nodes);
+            let d = old_cells
+                .iter()
+                .filter(|c| c[..3] == nodes[..3])
+                .map(|c| {
+                    c.iter()
+                        .zip(&nodes)
+                        .map(|(x, y)| norm(sub(*x, *y)))
+                        .fold(0.0, f64::max)
+                })
+                .fold(f64::INFINITY, f64::min);
+            if d.is_finite() {
+                assert!(
+                    d < 0.01 * s_am,
+                    "triangle {t} moved by {d:e}, |a m| = {s_am:e}"
+                );
+                same += 1;
+            }
+        }
+        assert_eq!(same, 3, "the kept end's triangles beside the needles' ring");
     }
 
     /// The thresholds of a mesh: q_S ≤ 1.5 q_S(0)/lo_fraction where q_S(0) ≥ 1.78 (the
@@ -939,6 +1146,7 @@ mod tests {
             l_lo: 1.05 * h / q_s,
             l_merge: None,
             q_t_max: 1.5,
+            q_needle: f64::MAX,
         };
         let (r, _, _) = remesh(&s, &p, &Fields::default()).unwrap();
         let back = s.with_triangles(r.flat.triangles.clone(), &r.nodes);
@@ -960,6 +1168,7 @@ mod tests {
             l_lo: 1.05 * h / q_s,
             l_merge: None,
             q_t_max: 1.0,
+            q_needle: f64::MAX,
         };
         let (r, _, st) = remesh(&s, &p, &Fields::default()).expect("something to do");
         assert!(st.collapses > 0 && st.flips > 0, "{st:?}");
@@ -1011,6 +1220,7 @@ mod tests {
             l_lo: 0.0,
             l_merge: None,
             q_t_max: f64::INFINITY,
+            q_needle: f64::MAX,
         };
         let (r, _, st) = remesh(&s, &p, &Fields::default()).expect("the tip to remove");
         assert_eq!(st.collapses, 1, "{st:?}");

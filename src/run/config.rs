@@ -207,6 +207,12 @@ pub struct RunOptions {
     /// only: on or off (default off, the paper's).
     #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub exact_volume: Option<bool>,
+    /// Needle collapses in the remeshing (method §10, *Remeshing*): the shortest edge of
+    /// every triangle whose q_T (longest over shortest edge) passed Q is collapsed onto one of
+    /// its ends, the removed end's triangles keeping their old curved map (needs remeshing,
+    /// on with --adaptive; Q ≥ 2). Default: off.
+    #[arg(long, value_name = "Q")]
+    pub collapse_needles: Option<f64>,
     /// Which energy the energy law checks (method §10): `surface` takes E_H from the
     /// curvature of the new surface itself (one extra mass solve per step; free of the
     /// semi-implicit lag of the step's H, but moved by remeshing), `scheme` from the step's
@@ -367,6 +373,9 @@ pub struct RunConfig {
     /// λ holds the enclosed volume of the new surface itself.
     #[serde(default)]
     pub exact_volume: bool,
+    /// Remeshing collapses the short edge of triangles whose q_T passed this.
+    #[serde(default)]
+    pub collapse_needles: Option<f64>,
     /// The energy the energy law checks.
     #[serde(default)]
     pub energy_law: EnergyLaw,
@@ -607,6 +616,23 @@ impl RunOptions {
                     .into(),
             });
         }
+        let remesh = self.remesh.unwrap_or(self.adaptive.unwrap_or(false));
+        if let Some(q) = self.collapse_needles {
+            if !(q >= 2.0 && q.is_finite()) {
+                return Err(ConfigError::Invalid {
+                    name: "collapse-needles",
+                    value: q.to_string(),
+                    why: "a q_T bound must be a number ≥ 2 (q_T ≥ 1 for every triangle)".into(),
+                });
+            }
+            if !remesh {
+                return Err(ConfigError::Invalid {
+                    name: "collapse-needles",
+                    value: q.to_string(),
+                    why: "it is a remeshing operation: it needs --remesh on (or --adaptive)".into(),
+                });
+            }
+        }
         if exact_volume && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2) {
             return Err(ConfigError::Invalid {
                 name: "exact-volume",
@@ -646,7 +672,8 @@ impl RunOptions {
                 .transpose()?,
             mesh_diffusivity,
             adaptive: self.adaptive.unwrap_or(false),
-            remesh: self.remesh.unwrap_or(self.adaptive.unwrap_or(false)),
+            remesh,
+            collapse_needles: self.collapse_needles,
             hold_invariants: self
                 .hold_invariants
                 .unwrap_or(self.adaptive.unwrap_or(false)),

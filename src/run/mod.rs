@@ -155,7 +155,7 @@ fn momentum_target(
 /// time stepping, the guard's bounds and the output may differ.
 fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Result<(), RunError> {
     let unset_or = |v: Option<f64>| v.map_or_else(|| "unset".to_string(), |v| v.to_string());
-    let fields: [(&'static str, String, String); 15] = [
+    let fields: [(&'static str, String, String); 16] = [
         (
             "scenario",
             format!("{:?}", ck.scenario),
@@ -198,6 +198,11 @@ fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Resu
             "exact-volume",
             ck.exact_volume.to_string(),
             run.exact_volume.to_string(),
+        ),
+        (
+            "collapse-needles",
+            unset_or(ck.collapse_needles),
+            unset_or(run.collapse_needles),
         ),
     ];
     match fields.into_iter().find(|(_, a, b)| a != b) {
@@ -364,8 +369,9 @@ impl Run {
         }
         let mut curvature = crate::scheme::curvature::MeanCurvature::default();
         let diag0 = state_diagnostics(&config, &surface, &re_el, &state, &mut curvature)?;
-        let remesh = config.remesh.then(|| {
-            crate::mesh::remesh::RemeshParams::from_initial(
+        let remesh = config.remesh.then(|| crate::mesh::remesh::RemeshParams {
+            q_needle: config.collapse_needles.unwrap_or(f64::MAX),
+            ..crate::mesh::remesh::RemeshParams::from_initial(
                 &surface,
                 config.scenario.defaults().remesh_lo_fraction,
             )

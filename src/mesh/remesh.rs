@@ -990,8 +990,9 @@ mod tests {
 
     /// A needle pair (edge (a, b) of sphere:2 split at 4 % of its length from a, so that the
     /// two triangles on a–m have q_T ≈ 25) is collapsed onto one end and the triangulation is
-    /// the original one again. The kept end's triangles keep their P_k nodes exactly, the
-    /// others' come from their old maps continued over the short edge, so the surface moves
+    /// the original one again. The kept end's triangles keep their P_k nodes (up to those on
+    /// an edge shared with a continued triangle), the others' come from their old maps
+    /// continued over the short edge, so the surface moves
     /// by far less than the needles' area: |ΔA| below the needles' area, ΔV likewise, and a
     /// field equal to X stays X on the new nodes. Without `q_needle` nothing happens (the
     /// needles are larger than l_lo).

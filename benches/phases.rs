@@ -58,6 +58,7 @@ fn main() {
                 };
                 let params = StepParams {
                     time_scheme: Default::default(),
+                    mesh_velocity: Default::default(),
                     tau: 1e-3,
                     re: 1.0,
                     be: 2.0,

@@ -61,6 +61,7 @@ fn vm_hwm_bytes() -> Option<u64> {
 fn params() -> StepParams {
     StepParams {
         time_scheme: Default::default(),
+        mesh_velocity: Default::default(),
         tau: 1e-4,
         re: 1.0,
         be: 2.0,

@@ -35,6 +35,7 @@ fn main() -> anyhow::Result<()> {
     }
     let params = StepParams {
         time_scheme: Default::default(),
+        mesh_velocity: Default::default(),
         tau,
         re: 1.0,
         be: 2.0,

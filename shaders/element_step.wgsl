@@ -3,7 +3,8 @@
 //
 // One workgroup per element; its invocations take the element's work items in turn.
 // Items of an element, in this order:
-//   NL·NL node pairs (a, b)            → the 24 pair entries of (a, b)
+//   NL·NL node pairs (a, b)            → the 24 pair entries of (a, b) (and, with
+//                                        MESH_VELOCITY, the 9 (u, Y) entries of (a, b))
 //   NL·NP (velocity a, pressure c)     → the 6 pressure entries of (a, c)
 //   NL load items a                    → rhs and b_λ rows of node a (item a = 0 also
 //                                        zeroes the pressure rows and writes the status)
@@ -39,6 +40,10 @@ fn node_pair(el: u32, a: u32, b: u32) {
     var hy = vec3<REAL>(0.0, 0.0, 0.0);
     var yh = vec3<REAL>(0.0, 0.0, 0.0);
     var yy: REAL = 0.0;
+    // The implicit mesh velocity's (u, Y) block, row i: −(φ_a φ_b) ∇_S u^n_i.
+    var uy0 = vec3<REAL>(0.0, 0.0, 0.0);
+    var uy1 = vec3<REAL>(0.0, 0.0, 0.0);
+    var uy2 = vec3<REAL>(0.0, 0.0, 0.0);
     let tau = params.tau;
     let visc = params.visc;
     let bend = params.bend;
@@ -78,6 +83,11 @@ fn node_pair(el: u32, a: u32, b: u32) {
         // (K): (H ν_i, Z_i) + (∇_S Y_i, ∇_S Z_i) [+ (α₀/(Dτ)) (Y_i, Z_i), rate form].
         yh += mnu;
         yy += s + drag * am;
+        if MESH_VELOCITY {
+            uy0 -= m * geo3(rec + GEO_GRAD_U);
+            uy1 -= m * geo3(rec + GEO_GRAD_U + 3u);
+            uy2 -= m * geo3(rec + GEO_GRAD_U + 6u);
+        }
     }
     // Each entry at its offset in the layout table (fds_gpu::assembly::layout::PAIR_TABLE).
     let out = el * LOCAL_ENTRIES + (a * NL + b) * PAIR_ENTRIES;
@@ -105,6 +115,19 @@ fn node_pair(el: u32, a: u32, b: u32) {
     element_matrix[out + PAIR_YY_0] = yy;
     element_matrix[out + PAIR_YY_1] = yy;
     element_matrix[out + PAIR_YY_2] = yy;
+    if MESH_VELOCITY {
+        // After the pressure entries (fds_gpu::assembly::layout::MESH_VELOCITY_TABLE).
+        let mv = el * LOCAL_ENTRIES + MESH_VELOCITY_BASE + (a * NL + b) * MESH_VELOCITY_ENTRIES;
+        element_matrix[mv + MESH_VELOCITY_UY_0_0] = uy0.x;
+        element_matrix[mv + MESH_VELOCITY_UY_0_1] = uy0.y;
+        element_matrix[mv + MESH_VELOCITY_UY_0_2] = uy0.z;
+        element_matrix[mv + MESH_VELOCITY_UY_1_0] = uy1.x;
+        element_matrix[mv + MESH_VELOCITY_UY_1_1] = uy1.y;
+        element_matrix[mv + MESH_VELOCITY_UY_1_2] = uy1.z;
+        element_matrix[mv + MESH_VELOCITY_UY_2_0] = uy2.x;
+        element_matrix[mv + MESH_VELOCITY_UY_2_1] = uy2.y;
+        element_matrix[mv + MESH_VELOCITY_UY_2_2] = uy2.z;
+    }
 }
 
 fn pressure_pair(el: u32, a: u32, c: u32) {

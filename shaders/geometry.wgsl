@@ -145,6 +145,10 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     var gy0 = vec3<REAL>(0.0, 0.0, 0.0);
     var gy1 = vec3<REAL>(0.0, 0.0, 0.0);
     var gy2 = vec3<REAL>(0.0, 0.0, 0.0);
+    // ∇_S u^n, row i = Σ_j u^n_{j,i} ∇_S φ_j (the implicit mesh velocity's block).
+    var gu0 = vec3<REAL>(0.0, 0.0, 0.0);
+    var gu1 = vec3<REAL>(0.0, 0.0, 0.0);
+    var gu2 = vec3<REAL>(0.0, 0.0, 0.0);
     for (var j = 0u; j < NL; j++) {
         let dg = TAB_GRADS + 2u * (q * NL + j);
         let ga = tables[dg];
@@ -155,6 +159,10 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         gy0 += history[hy] * gj;
         gy1 += history[hy + 1u] * gj;
         gy2 += history[hy + 2u] * gj;
+        let uj = node3(cells[e * NL + j], 1u);
+        gu0 += uj.x * gj;
+        gu1 += uj.y * gj;
+        gu2 += uj.z * gj;
         // ∇_S φ_j · v^n (convection)
         geometry[rec + GEO_GRAD_V + j] = dot3(gj, vq);
         // B ∇_S φ_j, row by row as the CPU twin forms it.
@@ -170,4 +178,7 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     store3(rec + GEO_GRAD_Y, gy0);
     store3(rec + GEO_GRAD_Y + 3u, gy1);
     store3(rec + GEO_GRAD_Y + 6u, gy2);
+    store3(rec + GEO_GRAD_U, gu0);
+    store3(rec + GEO_GRAD_U + 3u, gu1);
+    store3(rec + GEO_GRAD_U + 6u, gu2);
 }

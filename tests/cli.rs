@@ -88,6 +88,17 @@ fn run_rejects_bad_parameters() {
             &["--scenario", "killing", "--config", "/nonexistent.toml"],
             "config file",
         ),
+        (
+            &[
+                "--scenario",
+                "killing",
+                "--mesh-velocity",
+                "implicit",
+                "--time-scheme",
+                "bdf2",
+            ],
+            "mesh-velocity",
+        ),
     ];
     for (args, want) in cases {
         let out = bin().args(*args).arg("--quiet").output().unwrap();
@@ -95,6 +106,20 @@ fn run_rejects_bad_parameters() {
         assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains(want), "{args:?}: expected '{want}' in: {err}");
     }
+    // A value that the parser itself refuses is a usage error (exit 2), named as well.
+    let out = bin()
+        .args([
+            "--scenario",
+            "killing",
+            "--mesh-velocity",
+            "forward",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("expected lagged or implicit"), "{err}");
 }
 
 #[test]

@@ -148,6 +148,7 @@ fn layout_constants_match_wgsl() {
                 ("GEO_BETA", geo::BETA),
                 ("GEO_U", geo::U),
                 ("GEO_V", geo::V),
+                ("GEO_GRAD_U", geo::GRAD_U),
                 ("GEO_GRADS", geo::GRADS),
             ] {
                 assert_eq!(c(name), v, "{name}");
@@ -173,6 +174,24 @@ fn layout_constants_match_wgsl() {
             for (l, e) in PRESSURE_TABLE.iter().enumerate() {
                 assert_eq!(c(&e.wgsl_name()), l, "{e:?}");
             }
+            for (l, e) in fds_gpu::assembly::layout::MESH_VELOCITY_TABLE
+                .iter()
+                .enumerate()
+            {
+                assert_eq!(c(&e.wgsl_name()), l, "{e:?}");
+            }
+            assert_eq!(c("MESH_VELOCITY_BASE"), step.mesh_velocity_base());
+            // With the implicit mesh velocity's block, the entries per element grow by it.
+            let src = shaders::compose(
+                Kernel::ElementStep,
+                precision,
+                sizes.with_mesh_velocity(true),
+            );
+            let m = shaders::validate(&src).unwrap();
+            assert_eq!(
+                shaders::u32_constant(&m, "LOCAL_ENTRIES").unwrap() as usize,
+                StepLayout::with_mesh_velocity(&re, true).len()
+            );
         }
     }
 }
@@ -269,8 +288,10 @@ fn history_fields(surface: &Surface) -> (Vec<Vec3>, Vec<Vec3>) {
 }
 
 fn compare(ctx: &GpuContext, name: &str, surface: &Surface, chunk_limit: Option<usize>) {
-    compare_scheme(ctx, name, surface, chunk_limit, false);
-    compare_scheme(ctx, name, surface, chunk_limit, true);
+    compare_scheme(ctx, name, surface, chunk_limit, false, false);
+    compare_scheme(ctx, name, surface, chunk_limit, true, false);
+    // `--mesh-velocity implicit`: the (u, Y) block after the pressure entries.
+    compare_scheme(ctx, name, surface, chunk_limit, false, true);
 }
 
 fn compare_scheme(
@@ -279,10 +300,19 @@ fn compare_scheme(
     surface: &Surface,
     chunk_limit: Option<usize>,
     bdf2: bool,
+    mesh_velocity: bool,
 ) {
     let re = ReferenceElement::new(surface.order());
-    let step = StepLayout::new(&re);
-    let name = format!("{name} {}", if bdf2 { "bdf2" } else { "bdf1" });
+    let step = StepLayout::with_mesh_velocity(&re, mesh_velocity);
+    let name = format!(
+        "{name} {}{}",
+        if bdf2 { "bdf2" } else { "bdf1" },
+        if mesh_velocity {
+            " implicit mesh velocity"
+        } else {
+            ""
+        }
+    );
     // A step ratio ω = 1.3 (α₀ ≠ 1.5, α₂ ≠ ½), as the adaptive controller makes them.
     let coefficients = bdf2.then(|| Bdf2Coefficients::for_ratio(1.3));
     let (u_star, y) = history_fields(surface);
@@ -297,17 +327,18 @@ fn compare_scheme(
         mesh_drag: 0.1,
     };
     let (u, v) = fields(surface, params.tau);
-    let mut cpu = CpuElementLoop::new(&re, &surface.velocity.cells);
+    let mut cpu = CpuElementLoop::with_layout(&re, step.clone(), &surface.velocity.cells);
     cpu.evaluate_with_history(&surface.nodes, &u, &v, history, params)
         .unwrap();
     for precision in precisions(ctx) {
-        let mut gpu = GpuAssembler::with_chunk_limit(
+        let mut gpu = GpuAssembler::with_options(
             ctx,
             &re,
             &surface.velocity.cells,
             surface.velocity.n_nodes,
             precision,
             chunk_limit.unwrap_or(usize::MAX),
+            mesh_velocity,
         )
         .unwrap();
         // Twice: the second call reuses every buffer and must give the same answer.
@@ -421,6 +452,7 @@ fn gpu_element_arrays_scatter_to_the_stepper_system() {
     let s = Surface::new("p", icosphere(2), 2, Some(ExactSurface::PerturbedSphere));
     let params = StepParams {
         time_scheme: Default::default(),
+        mesh_velocity: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -489,6 +521,7 @@ fn bdf2_steps_on_the_gpu_match_the_cpu() {
     let s0 = Surface::new("p", icosphere(2), 2, Some(ExactSurface::PerturbedSphere));
     let params = StepParams {
         time_scheme: TimeScheme::Bdf2,
+        mesh_velocity: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,

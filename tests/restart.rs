@@ -217,6 +217,24 @@ fn bdf2_adaptive_resume_is_bit_identical() {
     ]);
 }
 
+/// The same with the step's own mesh velocity and the exact volume (the bunny's adaptive
+/// model, method §10): the (u, Y) block reads only u^n, and the checkpoint carries the rest.
+#[test]
+fn implicit_mesh_velocity_adaptive_resume_is_bit_identical() {
+    adaptive_resume(&[
+        "--tau",
+        "0.01",
+        "--t-end",
+        "1",
+        "--tol",
+        "3e-3",
+        "--mesh-velocity",
+        "implicit",
+        "--exact-volume",
+        "on",
+    ]);
+}
+
 fn adaptive_resume(extra: &[&str]) {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("straight"), tmp.path().join("split"));

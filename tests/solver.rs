@@ -341,6 +341,7 @@ fn step_system() -> (Stepper, Surface) {
     };
     let params = StepParams {
         time_scheme: Default::default(),
+        mesh_velocity: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,
@@ -413,6 +414,7 @@ fn steps_with_reuse_follow_steps_with_fresh_factorizations() {
     };
     let params = StepParams {
         time_scheme: Default::default(),
+        mesh_velocity: Default::default(),
         tau: 1e-3,
         re: 1.0,
         be: 2.0,

@@ -660,6 +660,7 @@ fn the_drift_corrections_work_is_the_energy_it_puts_into_the_flow() {
     let (area, volume) = fds_gpu::measure::area_volume(&s, &re_el).expect("measure");
     let params = StepParams {
         time_scheme: Default::default(),
+        mesh_velocity: Default::default(),
         tau: 1e-8,
         re: 1.0,
         be: 2.0,
@@ -709,4 +710,112 @@ fn exact_volume_leaves_round_off_alone_at_tiny_steps() {
         assert_eq!(col("lin", c), col("exact", c), "column {c}");
     }
     assert!(col("lin", "lambda")[1] != 0.0, "λ is active");
+}
+
+/// The (u, Y) block of `--mesh-velocity implicit` (method §10, *Mesh velocity*) is
+/// −(φ_a φ_b, ∂_j u^n_i): tested with Σ_a φ_a = 1 against a constant Y = e_j it gives
+/// −∫ ((e_j·∇_S) u^n)_i, which for u^n = A x (exact in the isoparametric P_k space) is
+/// −Σ_k A_ik ∫ P_kj with P = I − ν⊗ν. Per element of perturbed-sphere:1, k = 2 and 3, with a
+/// non-symmetric A (a transposed or sign-flipped block fails), to round-off; and the rest of
+/// the element's entries are bit-identical to the paper's layout.
+#[test]
+#[allow(clippy::needless_range_loop)] // index notation, as in the formula
+fn the_implicit_mesh_velocity_block_is_minus_the_velocity_gradient() {
+    use fds_gpu::assembly::step::{
+        field, step_element, ElementOutput, KernelParams, StepLayout, FIELDS,
+    };
+    use fds_gpu::fe::geometry::{point_geometry, ReferenceElement};
+    use fds_gpu::mesh::builtin::{icosphere, ExactSurface};
+    use fds_gpu::mesh::Surface;
+    let a = [[0.3, -1.1, 0.4], [0.9, 0.2, -0.7], [-0.5, 0.8, 0.1]];
+    for k in [2, 3] {
+        let re = ReferenceElement::new(k);
+        let s = Surface::new("p", icosphere(1), k, Some(ExactSurface::PerturbedSphere));
+        let plain = StepLayout::new(&re);
+        let with = StepLayout::with_mesh_velocity(&re, true);
+        let nl = with.nl;
+        let kp = KernelParams {
+            tau: 1e-3,
+            re: 1.0,
+            be: 2.0,
+            convection: true,
+            mesh_drag: 0.1,
+            bdf2: None,
+        };
+        let mut worst: f64 = 0.0;
+        for e in 0..s.n_cells() {
+            let cell = s.velocity.cell(e);
+            let x: Vec<_> = cell.iter().map(|&g| s.nodes[g]).collect();
+            let u: Vec<_> = x
+                .iter()
+                .map(|p| {
+                    let mut r = [0.0; 3];
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            r[i] += a[i][j] * p[j];
+                        }
+                    }
+                    r
+                })
+                .collect();
+            let eval = |layout: &StepLayout| {
+                let mut m = vec![0.0; layout.len()];
+                let mut r = vec![0.0; layout.local_dofs()];
+                let mut rl = vec![0.0; layout.local_dofs()];
+                step_element(
+                    &re,
+                    layout,
+                    &kp,
+                    e,
+                    &x,
+                    &u,
+                    &u,
+                    None,
+                    ElementOutput {
+                        matrix: &mut m,
+                        rhs: &mut r,
+                        rhs_lambda: &mut rl,
+                    },
+                )
+                .expect("element");
+                (m, r)
+            };
+            let (m0, r0) = eval(&plain);
+            let (m1, r1) = eval(&with);
+            assert_eq!(
+                m0[..],
+                m1[..plain.len()],
+                "element {e}: the paper's entries changed"
+            );
+            assert_eq!(r0, r1, "element {e}: the loads changed");
+            // ∫_T P over the element, by the same quadrature.
+            let mut ip = [[0.0; 3]; 3];
+            for (q, ev) in re.evals.iter().enumerate() {
+                let g = point_geometry(ev, &x, re.quad.weights[q]).expect("geometry");
+                for i in 0..3 {
+                    for j in 0..3 {
+                        ip[i][j] += g.projection[i][j] * g.da;
+                    }
+                }
+            }
+            let base = with.mesh_velocity_base();
+            for i in 0..3 {
+                for j in 0..3 {
+                    // Row u_i, column Y_j, summed over every (a, b): the layout's own map.
+                    let mut sum = 0.0;
+                    for l in base..with.len() {
+                        let (row, col) = with.entry(l);
+                        if row % FIELDS == field::U + i && col % FIELDS == field::Y + j {
+                            sum += m1[l];
+                        }
+                    }
+                    let want: f64 = -(0..3).map(|c| a[i][c] * ip[c][j]).sum::<f64>();
+                    worst = worst.max((sum - want).abs());
+                }
+            }
+            assert_eq!(with.len() - base, nl * nl * 9);
+        }
+        eprintln!("k = {k}: max |Σ block − (−A ∫P)| = {worst:.2e}");
+        assert!(worst < 1e-13, "k = {k}: {worst:e}");
+    }
 }

@@ -99,7 +99,11 @@ impl CpuElementLoop {
     /// For the reference element `re` and the P_k cells (`n_nodes()` node indices per
     /// element).
     pub fn new(re: &ReferenceElement, cells: &[usize]) -> Self {
-        let layout = StepLayout::new(re);
+        Self::with_layout(re, StepLayout::new(re), cells)
+    }
+
+    /// As [`CpuElementLoop::new`], with the layout (the mesh velocity block or not).
+    pub fn with_layout(re: &ReferenceElement, layout: StepLayout, cells: &[usize]) -> Self {
         let ne = cells.len() / re.n_nodes();
         Self {
             elem_mat: vec![0.0; ne * layout.len()],

@@ -11,7 +11,11 @@
 //! entries of [`PAIR_TABLE`], in its order. Per (velocity node a, pressure node c) it writes
 //! the 6 entries of [`PRESSURE_TABLE`]: (u_i a, p c) of (M) and (p c, u_i a) of (D).
 //!
-//! The order lives in these two tables only. The CPU kernel addresses entries through the
+//! With the step's own mesh velocity in the convection (`--mesh-velocity implicit`, method
+//! §10) each node pair also has the 9 entries of [`MESH_VELOCITY_TABLE`], (u_i a, Y_j b) of
+//! (M), after all pair and pressure entries; without it they are not in the pattern at all.
+//!
+//! The order lives in these tables only. The CPU kernel addresses entries through the
 //! offset arrays computed from them at compile time ([`pair`], [`pressure`]); the WGSL
 //! kernels through constants generated from them ([`wgsl_constants`], prepended to every
 //! kernel by `gpu::shaders::compose`). A new term is placed by adding a table entry.
@@ -45,9 +49,12 @@ pub enum PairEntry {
     Yh(usize),
     /// (K) row Y_i, column Y_i.
     Yy(usize),
+    /// (M) row u_i, column Y_j: the step's mesh velocity Y/τ in the convection
+    /// (`--mesh-velocity implicit` only, [`MESH_VELOCITY_TABLE`]).
+    Uy(usize, usize),
 }
 
-use PairEntry::{Hu, Hy, Uh, Uu, Yh, Yy};
+use PairEntry::{Hu, Hy, Uh, Uu, Uy, Yh, Yy};
 
 /// The local entries of one node pair, in the order the kernels write them.
 pub const PAIR_TABLE: [PairEntry; 24] = [
@@ -79,6 +86,24 @@ pub const PAIR_TABLE: [PairEntry; 24] = [
 
 /// Local entries per node pair.
 pub const PAIR_ENTRIES: usize = PAIR_TABLE.len();
+
+/// The local entries of one node pair that only `--mesh-velocity implicit` adds: −(φ_a φ_b
+/// ∂_j u^n_i), the linearization −((Y^{n+1}/τ)·∇_S) u^n of the mesh velocity's part of the
+/// convection (method §10). Row-major in (i, j).
+pub const MESH_VELOCITY_TABLE: [PairEntry; 9] = [
+    Uy(0, 0),
+    Uy(0, 1),
+    Uy(0, 2),
+    Uy(1, 0),
+    Uy(1, 1),
+    Uy(1, 2),
+    Uy(2, 0),
+    Uy(2, 1),
+    Uy(2, 2),
+];
+
+/// Local entries per node pair of [`MESH_VELOCITY_TABLE`].
+pub const MESH_VELOCITY_ENTRIES: usize = MESH_VELOCITY_TABLE.len();
 
 /// One local entry of a (velocity node, pressure node) pair.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,6 +137,7 @@ impl PairEntry {
             Hy(j) => (field::H, field::Y + j),
             Yh(i) => (field::Y + i, field::H),
             Yy(i) => (field::Y + i, field::Y + i),
+            Uy(i, j) => (field::U + i, field::Y + j),
         }
     }
 
@@ -124,6 +150,7 @@ impl PairEntry {
             Hy(j) => format!("PAIR_HY_{j}"),
             Yh(i) => format!("PAIR_YH_{i}"),
             Yy(i) => format!("PAIR_YY_{i}"),
+            Uy(i, j) => format!("MESH_VELOCITY_UY_{i}_{j}"),
         }
     }
 
@@ -137,6 +164,7 @@ impl PairEntry {
             || matches!((self, other), (Hy(a), Hy(c)) if a == c)
             || matches!((self, other), (Yh(a), Yh(c)) if a == c)
             || matches!((self, other), (Yy(a), Yy(c)) if a == c)
+            || matches!((self, other), (Uy(a, b), Uy(c, d)) if a == c && b == d)
     }
 }
 
@@ -244,10 +272,14 @@ pub fn wgsl_constants() -> String {
     c("FIELD_Y", field::Y);
     c("PAIR_ENTRIES", PAIR_ENTRIES);
     c("PRESSURE_ENTRIES", PRESSURE_ENTRIES);
+    c("MESH_VELOCITY_ENTRIES", MESH_VELOCITY_ENTRIES);
     for (l, e) in PAIR_TABLE.iter().enumerate() {
         c(&e.wgsl_name(), l);
     }
     for (l, e) in PRESSURE_TABLE.iter().enumerate() {
+        c(&e.wgsl_name(), l);
+    }
+    for (l, e) in MESH_VELOCITY_TABLE.iter().enumerate() {
         c(&e.wgsl_name(), l);
     }
     s
@@ -273,5 +305,10 @@ mod tests {
             }
         }
         assert_eq!(pressure::PU, [3, 4, 5]);
+        // The mesh velocity's block couples rows no pair entry of the same columns has.
+        for (l, e) in MESH_VELOCITY_TABLE.iter().enumerate() {
+            assert_eq!(*e, Uy(l / 3, l % 3));
+            assert!(seen.insert(e.fields()), "{e:?} is also a pair entry");
+        }
     }
 }

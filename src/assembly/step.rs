@@ -7,8 +7,10 @@ use super::scalar::DegenerateElement;
 use crate::fe::geometry::{dot, point_geometry, ReferenceElement, Vec3};
 use crate::mesh::Surface;
 
-pub use super::layout::{field, FIELDS, PAIR_ENTRIES, PRESSURE_ENTRIES};
-use super::layout::{pair, pressure, PressureEntry, PAIR_TABLE, PRESSURE_TABLE};
+pub use super::layout::{field, FIELDS, MESH_VELOCITY_ENTRIES, PAIR_ENTRIES, PRESSURE_ENTRIES};
+use super::layout::{
+    pair, pressure, PressureEntry, MESH_VELOCITY_TABLE, PAIR_TABLE, PRESSURE_TABLE,
+};
 
 /// The per-element layout of local entries.
 #[derive(Clone, Debug)]
@@ -17,20 +19,40 @@ pub struct StepLayout {
     pub nl: usize,
     /// P_{k−1} nodes per element.
     pub np: usize,
+    /// Whether the (u_i, Y_j) entries of the implicit mesh velocity follow the pressure
+    /// entries ([`MESH_VELOCITY_TABLE`], `--mesh-velocity implicit`).
+    pub mesh_velocity: bool,
 }
 
 impl StepLayout {
-    /// Layout for a reference element.
+    /// Layout for a reference element (the paper's step: no mesh velocity block).
     pub fn new(re: &ReferenceElement) -> Self {
+        Self::with_mesh_velocity(re, false)
+    }
+
+    /// Layout for a reference element, with the implicit mesh velocity's block if
+    /// `mesh_velocity`.
+    pub fn with_mesh_velocity(re: &ReferenceElement, mesh_velocity: bool) -> Self {
         Self {
             nl: re.n_nodes(),
             np: re.n_pressure_nodes(),
+            mesh_velocity,
         }
+    }
+
+    /// Offset of the mesh velocity block (its pair (a, b) at `+ (a·nl + b)·9`).
+    pub fn mesh_velocity_base(&self) -> usize {
+        self.nl * self.nl * PAIR_ENTRIES + self.nl * self.np * PRESSURE_ENTRIES
     }
 
     /// Local entries per element.
     pub fn len(&self) -> usize {
-        self.nl * self.nl * PAIR_ENTRIES + self.nl * self.np * PRESSURE_ENTRIES
+        self.mesh_velocity_base()
+            + if self.mesh_velocity {
+                self.nl * self.nl * MESH_VELOCITY_ENTRIES
+            } else {
+                0
+            }
     }
 
     /// True if there are no entries.
@@ -46,10 +68,17 @@ impl StepLayout {
     /// (row, column) local unknown of local entry `l`.
     pub fn entry(&self, l: usize) -> (usize, usize) {
         let pairs = self.nl * self.nl * PAIR_ENTRIES;
+        let tail = self.mesh_velocity_base();
         if l < pairs {
             let pair = l / PAIR_ENTRIES;
             let (a, b) = (pair / self.nl, pair % self.nl);
             let (fr, fc) = PAIR_TABLE[l % PAIR_ENTRIES].fields();
+            (FIELDS * a + fr, FIELDS * b + fc)
+        } else if l >= tail {
+            let m = l - tail;
+            let pair = m / MESH_VELOCITY_ENTRIES;
+            let (a, b) = (pair / self.nl, pair % self.nl);
+            let (fr, fc) = MESH_VELOCITY_TABLE[m % MESH_VELOCITY_ENTRIES].fields();
             (FIELDS * a + fr, FIELDS * b + fc)
         } else {
             let m = l - pairs;
@@ -186,6 +215,7 @@ pub fn step_element(
     let a0 = p.bdf2.map_or(1.0, |c| c.alpha0);
     let bdf2 = p.bdf2.zip(history);
     let pbase = nl * nl * PAIR_ENTRIES;
+    let vbase = layout.mesh_velocity_base();
     let mut bg = vec![[0.0; 3]; nl];
     for (q, ev) in re.evals.iter().enumerate() {
         let g =
@@ -226,6 +256,30 @@ pub fn step_element(
             let gb = g.grads[b];
             for i in 0..3 {
                 bg[b][i] = bm[i][0] * gb[0] + bm[i][1] * gb[1] + bm[i][2] * gb[2];
+            }
+        }
+        if layout.mesh_velocity {
+            // −((Y/τ)·∇_S) u^n tested with φ_a, times τ: −(φ_a φ_b, ∂_j u^n_i) Y_{b,j}, with
+            // (∇_S u^n)_{ij} = Σ_c u^n_{c,i} (∇_S φ_c)_j at the point.
+            let mut gu = [[0.0; 3]; 3];
+            for c in 0..nl {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        gu[i][j] += u[c][i] * g.grads[c][j];
+                    }
+                }
+            }
+            for a in 0..nl {
+                let pa = phi[a] * da;
+                for b in 0..nl {
+                    let m = pa * phi[b];
+                    let e = &mut out.matrix[vbase + (a * nl + b) * MESH_VELOCITY_ENTRIES..];
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            e[3 * i + j] -= m * gu[i][j];
+                        }
+                    }
+                }
             }
         }
         for a in 0..nl {

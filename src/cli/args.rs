@@ -292,6 +292,10 @@ pub struct StudyScheme {
     /// The time discretization, bdf1 or bdf2 (as `run --time-scheme`; default bdf1).
     #[arg(long, value_name = "bdf1|bdf2")]
     pub time_scheme: Option<fds_gpu::scheme::step::TimeScheme>,
+    /// The mesh velocity of the convection, lagged or implicit (as `run --mesh-velocity`;
+    /// default lagged).
+    #[arg(long, value_name = "lagged|implicit")]
+    pub mesh_velocity: Option<fds_gpu::scheme::step::MeshVelocity>,
     /// Local remeshing in every run, on or off (as `run --remesh`; default: on for
     /// adaptive runs only). Off keeps one triangulation, so that the study measures the
     /// time error alone.
@@ -331,6 +335,7 @@ impl StudyScheme {
             relax_tau: self.relax_tau,
             mesh_diffusivity: self.mesh_diffusivity,
             time_scheme: self.time_scheme,
+            mesh_velocity: self.mesh_velocity,
             remesh: self.remesh,
             hold_invariants: self.hold_invariants,
             hold_momentum: self.hold_momentum,

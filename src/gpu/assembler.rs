@@ -99,6 +99,41 @@ impl GpuAssembler {
         precision: Precision,
         max_chunk: usize,
     ) -> Result<Self, GpuError> {
+        Self::with_options(ctx, re, cells, n_nodes, precision, max_chunk, false)
+    }
+
+    /// [`GpuAssembler::new`] with the implicit mesh velocity's (u, Y) block in the element
+    /// matrices if `mesh_velocity` (`StepLayout::with_mesh_velocity`, `--mesh-velocity
+    /// implicit`).
+    pub fn with_mesh_velocity(
+        ctx: &GpuContext,
+        re: &ReferenceElement,
+        cells: &[usize],
+        n_nodes: usize,
+        precision: Precision,
+        mesh_velocity: bool,
+    ) -> Result<Self, GpuError> {
+        Self::with_options(
+            ctx,
+            re,
+            cells,
+            n_nodes,
+            precision,
+            usize::MAX,
+            mesh_velocity,
+        )
+    }
+
+    /// [`GpuAssembler::with_chunk_limit`] and [`GpuAssembler::with_mesh_velocity`] in one.
+    pub fn with_options(
+        ctx: &GpuContext,
+        re: &ReferenceElement,
+        cells: &[usize],
+        n_nodes: usize,
+        precision: Precision,
+        max_chunk: usize,
+        mesh_velocity: bool,
+    ) -> Result<Self, GpuError> {
         if !(1..=3).contains(&re.order) {
             return Err(GpuError::Order(re.order));
         }
@@ -107,8 +142,8 @@ impl GpuAssembler {
                 adapter: ctx.adapter_name().to_string(),
             });
         }
-        let sizes = ElementSizes::of(re);
-        let step_layout = StepLayout::new(re);
+        let sizes = ElementSizes::of(re).with_mesh_velocity(mesh_velocity);
+        let step_layout = StepLayout::with_mesh_velocity(re, mesh_velocity);
         let (lm, ld) = (step_layout.len(), step_layout.local_dofs());
         let nl = sizes.nl;
         if !cells.len().is_multiple_of(nl) {
@@ -316,13 +351,25 @@ impl GpuAssembler {
         surface: &Surface,
         precision: Precision,
     ) -> Result<Self, GpuError> {
+        Self::for_surface_with(ctx, surface, precision, false)
+    }
+
+    /// [`GpuAssembler::for_surface`] with the implicit mesh velocity's block if
+    /// `mesh_velocity`.
+    pub fn for_surface_with(
+        ctx: &GpuContext,
+        surface: &Surface,
+        precision: Precision,
+        mesh_velocity: bool,
+    ) -> Result<Self, GpuError> {
         let re = ReferenceElement::new(surface.order());
-        Self::new(
+        Self::with_mesh_velocity(
             ctx,
             &re,
             &surface.velocity.cells,
             surface.velocity.n_nodes,
             precision,
+            mesh_velocity,
         )
     }
 

@@ -78,16 +78,28 @@ pub struct ElementSizes {
     pub np: usize,
     /// Quadrature points per element.
     pub nq: usize,
+    /// Whether the element kernel writes the implicit mesh velocity's (u, Y) block
+    /// (`StepLayout::mesh_velocity`, `--mesh-velocity implicit`).
+    pub mesh_velocity: bool,
 }
 
 impl ElementSizes {
-    /// Sizes of a reference element.
+    /// Sizes of a reference element (the paper's layout, no mesh velocity block).
     pub fn of(re: &ReferenceElement) -> Self {
         Self {
             order: re.order,
             nl: re.n_nodes(),
             np: re.n_pressure_nodes(),
             nq: re.quad.len(),
+            mesh_velocity: false,
+        }
+    }
+
+    /// The same sizes with the mesh velocity block on or off.
+    pub fn with_mesh_velocity(self, mesh_velocity: bool) -> Self {
+        Self {
+            mesh_velocity,
+            ..self
         }
     }
 }

@@ -57,7 +57,9 @@ pub(super) fn choose_backend(
                     "f32 element kernels: element matrices accurate to ~1e-6 relative".into(),
                 );
             }
-            let asm = GpuAssembler::for_surface(&ctx, surface, precision).map_err(gpu_err)?;
+            let implicit = config.mesh_velocity == crate::scheme::step::MeshVelocity::Implicit;
+            let asm = GpuAssembler::for_surface_with(&ctx, surface, precision, implicit)
+                .map_err(gpu_err)?;
             notices.push(format!(
                 "GPU assembly on {} ({})",
                 ctx.adapter(),

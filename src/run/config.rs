@@ -227,6 +227,12 @@ pub struct RunOptions {
     /// an Euler step). Default bdf1.
     #[arg(long, value_name = "bdf1|bdf2")]
     pub time_scheme: Option<crate::scheme::step::TimeScheme>,
+    /// The mesh velocity of the convection: `lagged`, the paper's u^n − Y^n/τ_{n−1} (the last
+    /// step's node motion), or `implicit`, the step's own Y^{n+1}/τ, linearized (method §10,
+    /// *Mesh velocity*: a (u, Y) block in the matrix, in the CPU and the WGSL kernels; bdf1).
+    /// Default lagged.
+    #[arg(long, value_name = "lagged|implicit")]
+    pub mesh_velocity: Option<crate::scheme::step::MeshVelocity>,
     /// Times at which a VTU frame is written, comma-separated (adaptive runs end a step on
     /// each); added to the regular frames.
     #[arg(long, value_delimiter = ',')]
@@ -382,6 +388,9 @@ pub struct RunConfig {
     /// The time discretization.
     #[serde(default)]
     pub time_scheme: crate::scheme::step::TimeScheme,
+    /// The mesh velocity of the convection.
+    #[serde(default)]
+    pub mesh_velocity: crate::scheme::step::MeshVelocity,
     /// Solver backend.
     #[serde(default)]
     pub solver: crate::solve::SolverKind,
@@ -444,6 +453,7 @@ impl RunConfig {
             volume_constraint: self.volume_constraint,
             mesh_diffusivity: self.mesh_diffusivity,
             time_scheme: self.time_scheme,
+            mesh_velocity: self.mesh_velocity,
         }
     }
 
@@ -598,6 +608,7 @@ impl RunOptions {
         });
         let vc = self.volume_constraint.unwrap_or(d.volume_constraint);
         let exact_volume = self.exact_volume.unwrap_or(false);
+        let mesh_velocity = self.mesh_velocity.unwrap_or_default();
         if exact_volume && !vc {
             return Err(ConfigError::Invalid {
                 name: "exact-volume",
@@ -632,6 +643,15 @@ impl RunOptions {
                     why: "it is a remeshing operation: it needs --remesh on (or --adaptive)".into(),
                 });
             }
+        }
+        if mesh_velocity == crate::scheme::step::MeshVelocity::Implicit
+            && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2)
+        {
+            return Err(ConfigError::Invalid {
+                name: "mesh-velocity",
+                value: "implicit".into(),
+                why: "it is built for the bdf1 step only (--time-scheme bdf1)".into(),
+            });
         }
         if exact_volume && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2) {
             return Err(ConfigError::Invalid {
@@ -686,6 +706,7 @@ impl RunOptions {
                 EnergyLaw::Scheme
             }),
             time_scheme: self.time_scheme.unwrap_or_default(),
+            mesh_velocity,
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self
                 .tau_min

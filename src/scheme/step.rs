@@ -57,6 +57,40 @@ impl std::str::FromStr for TimeScheme {
     }
 }
 
+/// Which mesh velocity the convection of (M) carries (`--mesh-velocity`, method §10).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MeshVelocity {
+    /// The paper's: v^n = u^n − Y^n/τ_{n−1}, the last step's node motion.
+    #[default]
+    Lagged,
+    /// The step's own: (u^n·∇_S) u^{n+1} − ((Y^{n+1}/τ)·∇_S) u^n, linear in the unknowns (a
+    /// (u, Y) block in the matrix). The kinetic energy on S^{n+1} then follows the node
+    /// motion that actually happens, however fast the rate form relaxes the mesh.
+    Implicit,
+}
+
+impl MeshVelocity {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            MeshVelocity::Lagged => "lagged",
+            MeshVelocity::Implicit => "implicit",
+        }
+    }
+}
+
+impl std::str::FromStr for MeshVelocity {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "lagged" => Ok(MeshVelocity::Lagged),
+            "implicit" => Ok(MeshVelocity::Implicit),
+            _ => Err(format!("expected lagged or implicit, got {s:?}")),
+        }
+    }
+}
+
 /// Physical and numerical parameters of a step.
 #[derive(Clone, Copy, Debug)]
 pub struct StepParams {
@@ -73,6 +107,8 @@ pub struct StepParams {
     pub mesh_diffusivity: Option<f64>,
     /// The time discretization.
     pub time_scheme: TimeScheme,
+    /// The mesh velocity of the convection.
+    pub mesh_velocity: MeshVelocity,
 }
 
 /// The evolving unknowns (X lives in the surface's nodes).
@@ -283,7 +319,8 @@ impl Stepper {
         solver: SolverConfig,
     ) -> Result<Self, SolveError> {
         let re = ReferenceElement::new(surface.order());
-        let layout = StepLayout::new(&re);
+        let layout =
+            StepLayout::with_mesh_velocity(&re, params.mesh_velocity == MeshVelocity::Implicit);
         let pattern = layout.pattern(surface);
         let ld = layout.local_dofs();
         let mut dofs = Vec::with_capacity(surface.n_cells() * ld);
@@ -294,7 +331,11 @@ impl Stepper {
         }
         let solver = ReusingSolver::new(pattern.symbolic(), solver)?;
         Ok(Self {
-            elements: Box::new(CpuElementLoop::new(&re, &surface.velocity.cells)),
+            elements: Box::new(CpuElementLoop::with_layout(
+                &re,
+                layout.clone(),
+                &surface.velocity.cells,
+            )),
             v: Vec::new(),
             x_star: Vec::new(),
             u_load: Vec::new(),
@@ -393,9 +434,24 @@ impl Stepper {
             } else {
                 p.tau
             };
-            relative_velocity(&state.u, &state.y, tau, &mut self.v);
+            if p.mesh_velocity == MeshVelocity::Implicit {
+                // The step's own mesh velocity is in the (u, Y) block; v^n is u^n.
+                self.v.clone_from(&state.u);
+            } else {
+                relative_velocity(&state.u, &state.y, tau, &mut self.v);
+            }
             self.elements
                 .evaluate(&surface.nodes, &state.u, &self.v, kp)?;
+        }
+        if self.elements.element_matrix().len() != self.pattern.map.len() {
+            // An element loop built for the other layout (with or without the implicit mesh
+            // velocity's block) would scatter entries to the wrong places.
+            return Err(StepError::Gpu(format!(
+                "the element loop writes {} matrix entries, the step's layout has {} (build it \
+                 with the step's mesh velocity: GpuAssembler::for_surface_with)",
+                self.elements.element_matrix().len(),
+                self.pattern.map.len()
+            )));
         }
         let t = Instant::now();
         scatter_all(

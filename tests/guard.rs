@@ -238,7 +238,10 @@ fn guard_inversion_or_non_finite() {
 /// raises E_total beyond the bound) and accepts no step whose E_total grows by more than
 /// the bound it records (`e_bound`, relative, plus the guard's 1e−6 floor). The
 /// growth is read before the step's remeshing event, as the guard sees it. E_total is the
-/// one the scene's law checks: the bunny's is the surface's own (method §10).
+/// one the scene's law checks: the bunny's is the surface's own (method §10). To T = 3e−3
+/// the run has a remeshing event (measured: 27 steps, 3 rejected, 8 splits at one event),
+/// and its summary counts every factorization of the run, one per attempt in direct mode,
+/// across the stepper that the event replaces.
 #[test]
 fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
     let tmp = tempfile::tempdir().unwrap();
@@ -254,11 +257,17 @@ fn adaptive_bunny_accepts_no_energy_growth_beyond_the_bound() {
             "1e-3",
             "--adaptive",
             "--t-end",
-            "1e-3",
+            "3e-3",
             "--no-vtu",
         ],
     );
     assert_eq!(code, Some(0), "{}", s["status"]);
+    assert!(s["remesh"][0].as_u64().unwrap() > 0, "no remeshing event");
+    assert_eq!(
+        s["factorizations"].as_u64().unwrap(),
+        s["steps"].as_u64().unwrap() + s["rejected_steps"].as_u64().unwrap(),
+        "one factorization per attempt"
+    );
     let csv = Csv::read(&dir.join("diagnostics.csv"));
     let e = law_energy(&csv);
     assert!(e.len() > 3);

@@ -93,6 +93,8 @@ pub struct Run {
     backend: String,
     /// The surface's own mean curvature, its pattern and ordering kept per triangulation.
     curvature: crate::scheme::curvature::MeanCurvature,
+    /// The solver counters of the steppers that remeshing replaced (summed in the summary).
+    pub(crate) retired_solver_stats: crate::solve::ReuseStats,
 }
 
 /// What a new and a resumed run both build for a surface: the stepper with its solver and
@@ -432,6 +434,7 @@ impl Run {
             notices,
             backend,
             curvature,
+            retired_solver_stats: Default::default(),
         };
         run.started_output()
     }
@@ -520,6 +523,7 @@ impl Run {
             notices,
             backend,
             curvature,
+            retired_solver_stats: Default::default(),
         };
         run.started_output()
     }
@@ -582,6 +586,7 @@ impl Run {
             notices,
             backend,
             curvature,
+            retired_solver_stats: Default::default(),
         })
     }
 
@@ -744,6 +749,7 @@ impl Run {
         let (mut stepper, _backend, _notices) =
             machinery(&self.config, &self.surface, self.config.step_params())?;
         stepper.params.tau = tau;
+        self.retired_solver_stats += self.stepper.solver_stats();
         self.stepper = stepper;
         self.diag = diagnostics(
             &self.surface,

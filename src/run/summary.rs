@@ -292,7 +292,8 @@ impl Run {
                     ""
                 }
             ),
-            factorizations: self.stepper.solver_stats().factorizations,
+            factorizations: (self.retired_solver_stats + self.stepper.solver_stats())
+                .factorizations,
             mpi_ranks: crate::solve::mpi_ranks(),
             mumps_factors: self.mumps_factors(),
             killing_residuals: None,

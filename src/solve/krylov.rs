@@ -95,6 +95,28 @@ pub struct ReuseStats {
     pub refactors_failure: usize,
 }
 
+/// Counters of two solvers in turn (a run's steppers across remeshing events).
+impl std::ops::Add for ReuseStats {
+    type Output = ReuseStats;
+    fn add(self, o: ReuseStats) -> ReuseStats {
+        ReuseStats {
+            factorizations: self.factorizations + o.factorizations,
+            reused: self.reused + o.reused,
+            solves: self.solves + o.solves,
+            iterations: self.iterations + o.iterations,
+            max_iterations: self.max_iterations.max(o.max_iterations),
+            refactors_threshold: self.refactors_threshold + o.refactors_threshold,
+            refactors_failure: self.refactors_failure + o.refactors_failure,
+        }
+    }
+}
+
+impl std::ops::AddAssign for ReuseStats {
+    fn add_assign(&mut self, o: ReuseStats) {
+        *self = *self + o;
+    }
+}
+
 /// A direct backend whose factorization is reused across value updates, with GMRES on the
 /// current matrix (see the module documentation). In direct mode (`reuse: None`) it is the
 /// plain backend: factor every time, solve directly.

@@ -169,6 +169,8 @@ pub struct RunOptions {
     /// estimated (normal surface motion, velocity, area and volume drift) and a PI
     /// controller with rejection picks the next τ for `--tol`, starting from `--tau`; the
     /// run goes to `--t-end`. A step that trips the stability guard is retried smaller.
+    /// Default: on for the bunny scene (its default run is the paper's, to T = 1.4) unless
+    /// `--steps` is given, off for the others; `--adaptive=off` gives fixed τ.
     #[arg(long, num_args = 0..=1, require_equals = true, default_missing_value = "true", value_parser = on_off)]
     pub adaptive: Option<bool>,
     /// Adaptive runs: the relative local error per step that the controller aims below
@@ -230,7 +232,7 @@ pub struct RunOptions {
     /// The mesh velocity of the convection: `lagged`, the paper's u^n − Y^n/τ_{n−1} (the last
     /// step's node motion), or `implicit`, the step's own Y^{n+1}/τ, linearized (method §10,
     /// *Mesh velocity*: a (u, Y) block in the matrix, in the CPU and the WGSL kernels; bdf1).
-    /// Default lagged.
+    /// Default lagged; the bunny scene's adaptive runs take implicit.
     #[arg(long, value_name = "lagged|implicit")]
     pub mesh_velocity: Option<crate::scheme::step::MeshVelocity>,
     /// Times at which a VTU frame is written, comma-separated (adaptive runs end a step on
@@ -544,8 +546,11 @@ impl RunOptions {
         // paper's (K) the tangential mesh motion per step does not shrink with τ (method
         // §10), so neither an error estimate in τ nor BDF2's extrapolation of the mesh
         // motion has a smooth trajectory to work on (measured, method §11).
-        let rate_form_by_default = self.adaptive.unwrap_or(false)
-            || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
+        // A step count has no meaning in an adaptive run: with `--steps` the scene's default
+        // run turns fixed-τ unless `--adaptive` is given.
+        let adaptive = self.adaptive.unwrap_or(d.adaptive && self.steps.is_none());
+        let rate_form_by_default =
+            adaptive || self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
         let mesh_diffusivity = self
             .mesh_diffusivity
             .map(|d| positive("mesh-diffusivity", d))
@@ -554,14 +559,20 @@ impl RunOptions {
         let re = positive("re", self.re.unwrap_or(d.re))?;
         let be = positive("be", self.be.unwrap_or(d.be))?;
         let tau = positive("tau", self.tau.unwrap_or(d.tau))?;
-        // A continued run counts its steps from the checkpoint's t.
-        let t0 = match &self.start {
-            Some(p) => super::checkpoint::start_time(p).map_err(|e| ConfigError::Invalid {
-                name: "start",
-                value: p.display().to_string(),
-                why: e.to_string(),
-            })?,
-            None => 0.0,
+        // A continued run counts its steps from the checkpoint's t, and holds the volume as
+        // its checkpoint's run did unless told otherwise.
+        let (t0, start_exact_volume) = match &self.start {
+            Some(p) => {
+                let ck = super::checkpoint::read(&super::checkpoint::locate(p)).map_err(|e| {
+                    ConfigError::Invalid {
+                        name: "start",
+                        value: p.display().to_string(),
+                        why: e.to_string(),
+                    }
+                })?;
+                (ck.state.t, Some(ck.config.exact_volume))
+            }
+            None => (0.0, None),
         };
         let (steps, t_end) = match self.steps {
             Some(0) => {
@@ -580,7 +591,11 @@ impl RunOptions {
             }
             Some(n) => (n, t0 + n as f64 * tau),
             None => {
-                let t = positive("t-end", self.t_end.unwrap_or(d.t_end))?;
+                let t = positive(
+                    "t-end",
+                    self.t_end
+                        .unwrap_or(if adaptive { d.t_end } else { d.fixed_t_end }),
+                )?;
                 if t <= t0 {
                     return Err(ConfigError::Invalid {
                         name: "t-end",
@@ -607,8 +622,18 @@ impl RunOptions {
             PathBuf::from(format!("runs/{}-{ts}", scene.name()))
         });
         let vc = self.volume_constraint.unwrap_or(d.volume_constraint);
-        let exact_volume = self.exact_volume.unwrap_or(false);
-        let mesh_velocity = self.mesh_velocity.unwrap_or_default();
+        let bdf2 = self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2);
+        let adaptive_bdf1 = adaptive && !bdf2;
+        // The scene's choices for adaptive bdf1 runs (the bunny: the exact volume and the
+        // implicit mesh velocity, method §10; measured in docs/results/adaptive.md, session 21).
+        let exact_volume = self.exact_volume.unwrap_or_else(|| {
+            start_exact_volume.unwrap_or(adaptive_bdf1 && vc && d.adaptive_exact_volume)
+        });
+        let mesh_velocity = self.mesh_velocity.unwrap_or(if adaptive_bdf1 {
+            d.adaptive_mesh_velocity
+        } else {
+            crate::scheme::step::MeshVelocity::Lagged
+        });
         if exact_volume && !vc {
             return Err(ConfigError::Invalid {
                 name: "exact-volume",
@@ -627,7 +652,7 @@ impl RunOptions {
                     .into(),
             });
         }
-        let remesh = self.remesh.unwrap_or(self.adaptive.unwrap_or(false));
+        let remesh = self.remesh.unwrap_or(adaptive);
         if let Some(q) = self.collapse_needles {
             if !(q >= 2.0 && q.is_finite()) {
                 return Err(ConfigError::Invalid {
@@ -644,9 +669,7 @@ impl RunOptions {
                 });
             }
         }
-        if mesh_velocity == crate::scheme::step::MeshVelocity::Implicit
-            && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2)
-        {
+        if mesh_velocity == crate::scheme::step::MeshVelocity::Implicit && bdf2 {
             return Err(ConfigError::Invalid {
                 name: "mesh-velocity",
                 value: "implicit".into(),
@@ -691,12 +714,10 @@ impl RunOptions {
                 .map(|v| positive("relax-tau", v))
                 .transpose()?,
             mesh_diffusivity,
-            adaptive: self.adaptive.unwrap_or(false),
+            adaptive,
             remesh,
             collapse_needles: self.collapse_needles,
-            hold_invariants: self
-                .hold_invariants
-                .unwrap_or(self.adaptive.unwrap_or(false)),
+            hold_invariants: self.hold_invariants.unwrap_or(adaptive),
             hold_momentum: self.hold_momentum.unwrap_or(d.hold_momentum),
             exact_volume,
             // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
@@ -773,6 +794,42 @@ mod tests {
         .resolve()
         .expect("valid options")
         .energy_law
+    }
+
+    /// The bunny scene's default run is the paper's, to T = 1.4 with error-controlled τ,
+    /// the implicit mesh velocity and the exact volume (method §10); `--adaptive=off` gives
+    /// the paper's model at fixed τ = 1e−5 for the burst's first 150 steps. The other scenes
+    /// stay fixed-τ runs.
+    #[test]
+    fn the_bunny_scene_runs_adaptive_to_the_papers_end() {
+        let resolve = |scenario: &str, adaptive: Option<bool>| {
+            RunOptions {
+                scenario: Some(scenario.into()),
+                adaptive,
+                ..Default::default()
+            }
+            .resolve()
+            .expect("valid options")
+        };
+        let c = resolve("bunny", None);
+        assert!(c.adaptive && c.t_end == 1.4 && c.exact_volume);
+        assert_eq!(c.mesh_velocity, crate::scheme::step::MeshVelocity::Implicit);
+        let f = resolve("bunny", Some(false));
+        assert!(!f.adaptive && f.t_end == 1.5e-3 && f.steps == 150 && !f.exact_volume);
+        assert_eq!(f.mesh_velocity, crate::scheme::step::MeshVelocity::Lagged);
+        let n = RunOptions {
+            scenario: Some("bunny".into()),
+            steps: Some(20),
+            ..Default::default()
+        }
+        .resolve()
+        .expect("valid options");
+        assert!(!n.adaptive && n.steps == 20, "a step count means fixed τ");
+        for scene in ["killing", "perturbed-sphere"] {
+            let c = resolve(scene, None);
+            assert!(!c.adaptive && !c.exact_volume, "{scene}");
+            assert_eq!(c.mesh_velocity, crate::scheme::step::MeshVelocity::Lagged);
+        }
     }
 
     /// The bunny takes the surface's own energy law where the rate form's drag is in the

@@ -288,12 +288,45 @@ fn open_outputs(config: &RunConfig) -> Result<(CsvWriter, Frames), RunError> {
     Ok((csv, Frames::new(&config.out, config.vtu)))
 }
 
-/// The factor on the measured cap: the scene's for runs that hold the momenta, else 1.
+/// The factor on the measured cap: the scene's for runs that hold the momenta, times the
+/// scene's for the implicit mesh velocity, else 1.
 fn cap_scale(config: &RunConfig) -> f64 {
-    if config.hold_momentum {
-        config.scenario.defaults().held_momentum_cap_scale
+    let d = config.scenario.defaults();
+    let held = if config.hold_momentum {
+        d.held_momentum_cap_scale
     } else {
         1.0
+    };
+    let implicit = if config.mesh_velocity == crate::scheme::step::MeshVelocity::Implicit {
+        d.implicit_mesh_velocity_cap_scale
+    } else {
+        1.0
+    };
+    held * implicit
+}
+
+/// What the scene's factors on the cap are, for the notice: empty at 1.
+fn cap_scale_note(config: &RunConfig) -> String {
+    let d = config.scenario.defaults();
+    let mut parts = Vec::new();
+    if config.hold_momentum && d.held_momentum_cap_scale != 1.0 {
+        parts.push(format!(
+            "×{} with the momenta held",
+            d.held_momentum_cap_scale
+        ));
+    }
+    if config.mesh_velocity == crate::scheme::step::MeshVelocity::Implicit
+        && d.implicit_mesh_velocity_cap_scale != 1.0
+    {
+        parts.push(format!(
+            "×{} with the implicit mesh velocity",
+            d.implicit_mesh_velocity_cap_scale
+        ));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(", {} for this scene", parts.join(", "))
     }
 }
 
@@ -391,10 +424,7 @@ impl Run {
                 surface.mesh_size(),
                 config.re,
                 config.be,
-                match cap_scale(&config) {
-                    1.0 => String::new(),
-                    s => format!(", ×{s} for this scene with the momenta held"),
-                }
+                cap_scale_note(&config)
             ));
         } else if !config.adaptive && config.tau > tau_cap {
             notices.push(format!(

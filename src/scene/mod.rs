@@ -29,8 +29,12 @@ pub struct SceneDefaults {
     pub order: usize,
     /// τ.
     pub tau: f64,
-    /// T.
+    /// T of the scene's default run.
     pub t_end: f64,
+    /// Whether the scene's default run is adaptive (`--adaptive` unless `--adaptive=off`).
+    pub adaptive: bool,
+    /// T of the scene's fixed-τ runs without `--t-end` (where `adaptive` is on; else t_end).
+    pub fixed_t_end: f64,
     /// Re.
     pub re: f64,
     /// Be.
@@ -51,6 +55,14 @@ pub struct SceneDefaults {
     /// The factor on the measured stability cap of adaptive runs that hold the momenta
     /// (method §10; 1 where that is not measured).
     pub held_momentum_cap_scale: f64,
+    /// The mesh velocity of adaptive bdf1 runs without `--mesh-velocity` (method §10).
+    pub adaptive_mesh_velocity: crate::scheme::step::MeshVelocity,
+    /// Whether adaptive bdf1 runs with the volume constraint hold the exact volume without
+    /// `--exact-volume` (method §10).
+    pub adaptive_exact_volume: bool,
+    /// A further factor on the cap of runs with the implicit mesh velocity (1 where that is
+    /// not measured).
+    pub implicit_mesh_velocity_cap_scale: f64,
 }
 
 impl Scene {
@@ -83,6 +95,8 @@ impl Scene {
                 order: 2,
                 tau: 0.02,
                 t_end: 10.0,
+                adaptive: false,
+                fixed_t_end: 10.0,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: false,
@@ -92,12 +106,17 @@ impl Scene {
                 remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
                 hold_momentum: false,
                 held_momentum_cap_scale: 1.0,
+                adaptive_mesh_velocity: crate::scheme::step::MeshVelocity::Lagged,
+                adaptive_exact_volume: false,
+                implicit_mesh_velocity_cap_scale: 1.0,
             },
             Scene::PerturbedSphere => SceneDefaults {
                 mesh: "perturbed-sphere:2",
                 order: 2,
                 tau: 0.01,
                 t_end: 5.0,
+                adaptive: false,
+                fixed_t_end: 5.0,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
@@ -107,6 +126,9 @@ impl Scene {
                 remesh_lo_fraction: crate::mesh::remesh::LO_FRACTION,
                 hold_momentum: false,
                 held_momentum_cap_scale: 1.0,
+                adaptive_mesh_velocity: crate::scheme::step::MeshVelocity::Lagged,
+                adaptive_exact_volume: false,
+                implicit_mesh_velocity_cap_scale: 1.0,
             },
             // The coarse bunny (500 triangles) is the extreme case of method §9: its faceted
             // geometry releases bending energy in a burst and turns unstable after ~70 steps
@@ -116,7 +138,13 @@ impl Scene {
                 mesh: "bunny:5k",
                 order: 2,
                 tau: 1e-5,
-                t_end: 1.5e-3,
+                // The paper's run, to its T = 1.4 with error-controlled τ from the paper's
+                // τ = 1e−5: 1,027 steps, 16–31 minutes on 2 cores (measured,
+                // docs/results/adaptive.md, sessions 21–22). At fixed τ = 1e−5 that is
+                // 140,000 steps, so fixed-τ runs stop after the bending burst's first 150.
+                t_end: 1.4,
+                adaptive: true,
+                fixed_t_end: 1.5e-3,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
@@ -153,12 +181,24 @@ impl Scene {
                 // t = 0.2 (measured, docs/results/adaptive.md, session 17): the cap doubles.
                 hold_momentum: true,
                 held_momentum_cap_scale: 2.0,
+                // The lagged mesh velocity Y^n/τ' puts kinetic energy into the flow where the
+                // rate form relaxes the mesh faster than a step (the ears, after splits): the
+                // adaptive run stalled at a cap of 15 h³ (t = 0.081). With the step's own
+                // mesh velocity 15, 18 and 21 h³ pass t = 0.15 and 24 h³ stalls at t = 0.094;
+                // the cap 18 h³ (×1.5) keeps 25 % from it. The exact volume holds ΔV to
+                // round-off there, where the linearized λ passed 1e−4 above 16 h³ (measured,
+                // docs/results/adaptive.md, sessions 18–21).
+                adaptive_mesh_velocity: crate::scheme::step::MeshVelocity::Implicit,
+                adaptive_exact_volume: true,
+                implicit_mesh_velocity_cap_scale: 1.5,
             },
             Scene::Custom => SceneDefaults {
                 mesh: "",
                 order: 2,
                 tau: 1e-3,
                 t_end: 0.1,
+                adaptive: false,
+                fixed_t_end: 0.1,
                 re: 1.0,
                 be: 2.0,
                 volume_constraint: true,
@@ -169,6 +209,9 @@ impl Scene {
                 // A closed surface from rest, as the bunny: its momenta are zero and stay so.
                 hold_momentum: true,
                 held_momentum_cap_scale: 1.0,
+                adaptive_mesh_velocity: crate::scheme::step::MeshVelocity::Lagged,
+                adaptive_exact_volume: false,
+                implicit_mesh_velocity_cap_scale: 1.0,
             },
         }
     }

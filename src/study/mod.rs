@@ -39,9 +39,11 @@ fn run_with_state(
     Ok((s, r))
 }
 
-/// `opts` as a study runs them: in `dir`, quiet, without VTU frames.
+/// `opts` as a study runs them: in `dir`, quiet, without VTU frames, and at fixed τ unless
+/// the study asks for adaptive runs (the bunny scene's default run is adaptive).
 fn quiet_in(dir: &Path, mut opts: RunOptions) -> RunOptions {
     opts.out = Some(dir.to_path_buf());
+    opts.adaptive = opts.adaptive.or(Some(false));
     opts.quiet = Some(true);
     opts.vtu = Some(false);
     opts

@@ -5,7 +5,7 @@
 use super::{reused_or, run_state, run_with_state, time_span};
 use crate::io::plot::{loglog_plot, Series};
 use crate::run::{RunError, RunOptions};
-use crate::scheme::step::TimeScheme;
+use crate::scheme::step::{MeshVelocity, TimeScheme};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -181,6 +181,14 @@ pub fn work_precision(
             time_scheme: Some(scheme),
             ..study.base.clone()
         };
+        // One model for every run of the study: a scene's defaults for adaptive runs (the
+        // bunny's implicit mesh velocity and exact volume) would otherwise differ between
+        // its adaptive and its fixed-τ runs. The paper's unless the study names them; a
+        // continuation keeps its checkpoint's volume treatment.
+        o.mesh_velocity = o.mesh_velocity.or(Some(MeshVelocity::Lagged));
+        if o.start.is_none() {
+            o.exact_volume = o.exact_volume.or(Some(false));
+        }
         if let Some(tau) = tau {
             o.tau = Some(fixed_tau(span, tau));
             o.steps = Some(fixed_steps(span, tau) as usize);

@@ -180,6 +180,7 @@ fn guard_energy_growth_bound() {
             "bunny:500",
             "--lift",
             "smooth",
+            "--adaptive=off",
             "--tau",
             "1e-5",
             "--steps",

@@ -106,7 +106,7 @@ pub struct RunOptions {
     /// Number of steps (instead of T = steps·τ; at most 10⁹).
     #[arg(long)]
     pub steps: Option<usize>,
-    /// Output directory (default runs/<scene>-<unix time>).
+    /// Output directory (default `runs/<scene>-<unix time>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Volume constraint: on or off (default: the scene's).

@@ -1,7 +1,7 @@
 //! MUMPS (multifrontal LU, Amestoy et al.) through a small C shim (`csrc/mumps_shim.c`),
 //! linked from the system's sequential MUMPS (Debian `libmumps-seq-dev`), or with the
 //! `mpi` feature from its MPI build (`libmumps-dev`), where every rank takes part in each
-//! call (see [`super::mpi`]).
+//! call (see `solve::mpi`, built with the `mpi` feature).
 //!
 //! Why MUMPS: the step matrix of method §5 is structurally symmetric but has zero diagonal
 //! entries (the (K) rows for H and the pressure rows). faer's LU bounds its fill by the

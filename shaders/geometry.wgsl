@@ -159,10 +159,12 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
         gy0 += history[hy] * gj;
         gy1 += history[hy + 1u] * gj;
         gy2 += history[hy + 2u] * gj;
-        let uj = node3(cells[e * NL + j], 1u);
-        gu0 += uj.x * gj;
-        gu1 += uj.y * gj;
-        gu2 += uj.z * gj;
+        if MESH_VELOCITY {
+            let uj = node3(cells[e * NL + j], 1u);
+            gu0 += uj.x * gj;
+            gu1 += uj.y * gj;
+            gu2 += uj.z * gj;
+        }
         // ∇_S φ_j · v^n (convection)
         geometry[rec + GEO_GRAD_V + j] = dot3(gj, vq);
         // B ∇_S φ_j, row by row as the CPU twin forms it.
@@ -178,7 +180,10 @@ fn geometry_main(@builtin(global_invocation_id) gid: vec3<u32>) {
     store3(rec + GEO_GRAD_Y, gy0);
     store3(rec + GEO_GRAD_Y + 3u, gy1);
     store3(rec + GEO_GRAD_Y + 6u, gy2);
-    store3(rec + GEO_GRAD_U, gu0);
-    store3(rec + GEO_GRAD_U + 3u, gu1);
-    store3(rec + GEO_GRAD_U + 6u, gu2);
+    // Only the implicit mesh velocity's block reads it; lagged runs skip the work.
+    if MESH_VELOCITY {
+        store3(rec + GEO_GRAD_U, gu0);
+        store3(rec + GEO_GRAD_U + 3u, gu1);
+        store3(rec + GEO_GRAD_U + 6u, gu2);
+    }
 }

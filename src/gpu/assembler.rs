@@ -102,29 +102,9 @@ impl GpuAssembler {
         Self::with_options(ctx, re, cells, n_nodes, precision, max_chunk, false)
     }
 
-    /// [`GpuAssembler::new`] with the implicit mesh velocity's (u, Y) block in the element
-    /// matrices if `mesh_velocity` (`StepLayout::with_mesh_velocity`, `--mesh-velocity
-    /// implicit`).
-    pub fn with_mesh_velocity(
-        ctx: &GpuContext,
-        re: &ReferenceElement,
-        cells: &[usize],
-        n_nodes: usize,
-        precision: Precision,
-        mesh_velocity: bool,
-    ) -> Result<Self, GpuError> {
-        Self::with_options(
-            ctx,
-            re,
-            cells,
-            n_nodes,
-            precision,
-            usize::MAX,
-            mesh_velocity,
-        )
-    }
-
-    /// [`GpuAssembler::with_chunk_limit`] and [`GpuAssembler::with_mesh_velocity`] in one.
+    /// [`GpuAssembler::with_chunk_limit`], with the implicit mesh velocity's (u, Y) block in
+    /// the element matrices if `mesh_velocity` (`StepLayout::with_mesh_velocity`,
+    /// `--mesh-velocity implicit`).
     pub fn with_options(
         ctx: &GpuContext,
         re: &ReferenceElement,
@@ -363,12 +343,13 @@ impl GpuAssembler {
         mesh_velocity: bool,
     ) -> Result<Self, GpuError> {
         let re = ReferenceElement::new(surface.order());
-        Self::with_mesh_velocity(
+        Self::with_options(
             ctx,
             &re,
             &surface.velocity.cells,
             surface.velocity.n_nodes,
             precision,
+            usize::MAX,
             mesh_velocity,
         )
     }

@@ -213,9 +213,9 @@ pub fn locate(path: &Path) -> std::path::PathBuf {
     }
 }
 
-/// The time t of the state in the checkpoint `path` names ([`locate`]).
-pub fn start_time(path: &Path) -> Result<f64, CheckpointError> {
-    Ok(read(&locate(path))?.state.t)
+/// The checkpoint `path` names ([`locate`]), as `--start` reads it.
+pub fn read_start(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    read(&locate(path))
 }
 
 /// Reads and checks a checkpoint.

@@ -563,12 +563,10 @@ impl RunOptions {
         // its checkpoint's run did unless told otherwise.
         let (t0, start_exact_volume) = match &self.start {
             Some(p) => {
-                let ck = super::checkpoint::read(&super::checkpoint::locate(p)).map_err(|e| {
-                    ConfigError::Invalid {
-                        name: "start",
-                        value: p.display().to_string(),
-                        why: e.to_string(),
-                    }
+                let ck = super::checkpoint::read_start(p).map_err(|e| ConfigError::Invalid {
+                    name: "start",
+                    value: p.display().to_string(),
+                    why: e.to_string(),
                 })?;
                 (ck.state.t, Some(ck.config.exact_volume))
             }

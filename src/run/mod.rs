@@ -288,41 +288,35 @@ fn open_outputs(config: &RunConfig) -> Result<(CsvWriter, Frames), RunError> {
     Ok((csv, Frames::new(&config.out, config.vtu)))
 }
 
-/// The factor on the measured cap: the scene's for runs that hold the momenta, times the
-/// scene's for the implicit mesh velocity, else 1.
-fn cap_scale(config: &RunConfig) -> f64 {
+/// The scene's factors on the measured cap that apply to `config`, with what each is for:
+/// one for runs that hold the momenta, one for the implicit mesh velocity (factors of 1 left
+/// out).
+fn cap_factors(config: &RunConfig) -> Vec<(f64, &'static str)> {
     let d = config.scenario.defaults();
-    let held = if config.hold_momentum {
-        d.held_momentum_cap_scale
-    } else {
-        1.0
-    };
-    let implicit = if config.mesh_velocity == crate::scheme::step::MeshVelocity::Implicit {
-        d.implicit_mesh_velocity_cap_scale
-    } else {
-        1.0
-    };
-    held * implicit
+    [
+        (
+            config.hold_momentum,
+            d.held_momentum_cap_scale,
+            "with the momenta held",
+        ),
+        (
+            config.mesh_velocity == crate::scheme::step::MeshVelocity::Implicit,
+            d.implicit_mesh_velocity_cap_scale,
+            "with the implicit mesh velocity",
+        ),
+    ]
+    .into_iter()
+    .filter(|&(on, f, _)| on && f != 1.0)
+    .map(|(_, f, why)| (f, why))
+    .collect()
 }
 
-/// What the scene's factors on the cap are, for the notice: empty at 1.
+/// What the scene's factors on the cap are, for the notice: empty without any.
 fn cap_scale_note(config: &RunConfig) -> String {
-    let d = config.scenario.defaults();
-    let mut parts = Vec::new();
-    if config.hold_momentum && d.held_momentum_cap_scale != 1.0 {
-        parts.push(format!(
-            "×{} with the momenta held",
-            d.held_momentum_cap_scale
-        ));
-    }
-    if config.mesh_velocity == crate::scheme::step::MeshVelocity::Implicit
-        && d.implicit_mesh_velocity_cap_scale != 1.0
-    {
-        parts.push(format!(
-            "×{} with the implicit mesh velocity",
-            d.implicit_mesh_velocity_cap_scale
-        ));
-    }
+    let parts: Vec<String> = cap_factors(config)
+        .iter()
+        .map(|(f, why)| format!("×{f} {why}"))
+        .collect();
     if parts.is_empty() {
         String::new()
     } else {
@@ -332,7 +326,7 @@ fn cap_scale_note(config: &RunConfig) -> String {
 
 /// The measured stability cap on τ for `config` on `surface` (method §10).
 fn stability_cap(config: &RunConfig, surface: &Surface) -> f64 {
-    cap_scale(config)
+    cap_factors(config).iter().map(|(f, _)| f).product::<f64>()
         * controller::stability_tau_max_for(
             config.time_scheme,
             config.re,

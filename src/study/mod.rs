@@ -134,7 +134,7 @@ fn reused_or(
 /// The t at which every run of a study starts: that of `--start`'s checkpoint, else 0.
 fn start_time(base: &RunOptions) -> Result<f64, RunError> {
     match &base.start {
-        Some(p) => Ok(crate::run::checkpoint::start_time(p)?),
+        Some(p) => Ok(crate::run::checkpoint::read_start(p)?.state.t),
         None => Ok(0.0),
     }
 }

@@ -706,6 +706,7 @@ fn the_drift_corrections_work_is_the_energy_it_puts_into_the_flow() {
     stepper.targets = Some(InvariantTargets {
         area: area * (1.0 + 1e-5),
         volume: volume * (1.0 - 1e-5),
+        horizon_min: 0.0,
     });
     let report = stepper.step(&mut s, &mut st).expect("step");
     let d = diagnostics(&s, &re_el, &st, 1.0, 2.0).expect("diagnostics");
@@ -875,4 +876,42 @@ fn the_predicted_bdf2_surface_keeps_the_elements_from_folding() {
     let worst = g.iter().copied().fold(f64::INFINITY, f64::min);
     println!("min √g: {} at t = 0, {worst} at worst", g[0]);
     assert!(worst >= 0.5 * g[0], "min √g fell from {} to {worst}", g[0]);
+}
+
+/// `--drift-horizon-min`: far below the rate form's mesh time scale h²/D (here τ = 2e−6
+/// against h²/D ≈ 1e−2), a drift-correction horizon of about τ turns the discrete area's
+/// drift while the interpolated mesh relaxes into an impulse on the flow, and the energy law
+/// stops the run in its second step (the control). With the horizon held at 5e−3 the same
+/// run completes and E_total never grows by more than the method's τ²E_total per step
+/// (results/adaptive.md, session 24).
+#[test]
+fn a_horizon_floor_keeps_the_drift_correction_from_kicking_the_flow() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let o = |floor: Option<f64>| RunOptions {
+        mesh_diffusivity: Some(10.0),
+        hold_invariants: Some(true),
+        drift_horizon_min: floor,
+        remesh: Some(false),
+        ..opts("perturbed-sphere", "perturbed-sphere:1", 2e-6, 20, true)
+    };
+    let control = run(&tmp.path().join("control"), o(None));
+    assert!(
+        control.status.starts_with("stopped"),
+        "the control did not show the impulse: {}",
+        control.status
+    );
+    let dir = tmp.path().join("floor");
+    let s = run(&dir, o(Some(5e-3)));
+    assert_eq!(s.status, "completed", "{}", s.status);
+    let e = Csv::read(&dir.join("diagnostics.csv")).col("e_total");
+    assert_eq!(e.len(), 21);
+    for (n, w) in e.windows(2).enumerate() {
+        assert!(
+            w[1] <= w[0] * (1.0 + 2e-6 * 2e-6),
+            "E_total rose in step {}: {} -> {}",
+            n + 1,
+            w[0],
+            w[1]
+        );
+    }
 }

@@ -310,6 +310,10 @@ pub struct StudyScheme {
     /// the fixed-τ ladder and the reference the adaptive runs' model.
     #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
     pub hold_invariants: Option<bool>,
+    /// The drift correction's shortest horizon in every run (as `run --drift-horizon-min`;
+    /// default: none).
+    #[arg(long, value_name = "T")]
+    pub drift_horizon_min: Option<f64>,
     /// Momentum conservation in every run, on or off (as `run --hold-momentum`; default:
     /// the scene's).
     #[arg(long, value_name = "on|off", value_parser = fds_gpu::run::config::on_off)]
@@ -343,6 +347,7 @@ impl StudyScheme {
             mesh_velocity: self.mesh_velocity,
             remesh: self.remesh,
             hold_invariants: self.hold_invariants,
+            drift_horizon_min: self.drift_horizon_min,
             hold_momentum: self.hold_momentum,
             energy_law: self.energy_law,
             lift: self.lift,

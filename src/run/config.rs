@@ -196,6 +196,14 @@ pub struct RunOptions {
     /// for adaptive runs, off otherwise).
     #[arg(long, value_parser = on_off, value_name = "on|off")]
     pub hold_invariants: Option<bool>,
+    /// The drift correction's shortest horizon T (method §10): area and volume deficits are
+    /// steered back over at least T time units, never faster. Off (0) by default. Useful where
+    /// τ falls far below the rate form's mesh time scale h²/D (tight tolerances, a small
+    /// initial τ): there the correction otherwise turns the discrete area's fast drift while
+    /// the mesh relaxes into an impulse on the flow. A T of about h_min²/D removes it
+    /// (results/adaptive.md, session 24). Needs the drift correction.
+    #[arg(long, value_name = "T")]
+    pub drift_horizon_min: Option<f64>,
     /// Momentum conservation (method §5, *Momentum*): after each step u loses the rigid
     /// motion that takes ∫u and ∫x × u back to their values at t = 0, which the continuous
     /// model conserves and the discrete step does not (the rigid part is undamped and
@@ -380,6 +388,9 @@ pub struct RunConfig {
     /// Drift correction of area and volume.
     #[serde(default)]
     pub hold_invariants: bool,
+    /// The drift correction's shortest horizon (0: none).
+    #[serde(default)]
+    pub drift_horizon_min: f64,
     /// ∫u and ∫x × u held at their initial values.
     #[serde(default)]
     pub hold_momentum: bool,
@@ -690,6 +701,21 @@ impl RunOptions {
                 why: "it is the surface of the bdf2 step: it needs --time-scheme bdf2".into(),
             });
         }
+        let hold_invariants = self.hold_invariants.unwrap_or(adaptive);
+        let drift_horizon_min = match self.drift_horizon_min {
+            None => 0.0,
+            Some(v) if !hold_invariants => {
+                return Err(ConfigError::Invalid {
+                    name: "drift-horizon-min",
+                    value: v.to_string(),
+                    why: "it is a setting of the drift correction: it needs --hold-invariants \
+                          on (the default of adaptive runs)"
+                        .into(),
+                });
+            }
+            Some(0.0) => 0.0,
+            Some(v) => positive("drift-horizon-min", v)?,
+        };
         if exact_volume && self.time_scheme == Some(crate::scheme::step::TimeScheme::Bdf2) {
             return Err(ConfigError::Invalid {
                 name: "exact-volume",
@@ -731,7 +757,8 @@ impl RunOptions {
             adaptive,
             remesh,
             collapse_needles: self.collapse_needles,
-            hold_invariants: self.hold_invariants.unwrap_or(adaptive),
+            hold_invariants,
+            drift_horizon_min,
             hold_momentum: self.hold_momentum.unwrap_or(d.hold_momentum),
             exact_volume,
             // The scene's rate-form law where (K_D)'s drag is in the scheme's H (method §10).
@@ -863,6 +890,47 @@ mod tests {
         assert_eq!(
             law("killing", false, None, Some(EnergyLaw::Surface)),
             EnergyLaw::Surface
+        );
+    }
+
+    /// `--drift-horizon-min` is a setting of the drift correction: without it (a fixed-τ run
+    /// by default) it is refused naming both options, a negative or non-finite value names
+    /// itself, 0 is none, and the default is none.
+    #[test]
+    fn the_drift_horizon_floor_needs_the_drift_correction() {
+        let resolve = |hold: Option<bool>, floor: Option<f64>| {
+            RunOptions {
+                scenario: Some("perturbed-sphere".into()),
+                hold_invariants: hold,
+                drift_horizon_min: floor,
+                ..Default::default()
+            }
+            .resolve()
+        };
+        let e = resolve(None, Some(1e-3))
+            .expect_err("fixed τ has no drift correction")
+            .to_string();
+        assert!(
+            e.contains("drift-horizon-min") && e.contains("--hold-invariants"),
+            "{e}"
+        );
+        for bad in [-1e-3, f64::NAN, f64::INFINITY] {
+            let e = resolve(Some(true), Some(bad))
+                .expect_err("bad value")
+                .to_string();
+            assert!(e.contains("drift-horizon-min"), "{e}");
+        }
+        let c = resolve(Some(true), Some(1e-3)).expect("valid options");
+        assert_eq!(c.drift_horizon_min, 1e-3);
+        assert_eq!(
+            resolve(Some(true), Some(0.0))
+                .expect("valid")
+                .drift_horizon_min,
+            0.0
+        );
+        assert_eq!(
+            resolve(Some(true), None).expect("valid").drift_horizon_min,
+            0.0
         );
     }
 

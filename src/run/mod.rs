@@ -136,6 +136,7 @@ fn targets(config: &RunConfig, d0: &Diagnostics) -> Option<crate::scheme::step::
         .then_some(crate::scheme::step::InvariantTargets {
             area: d0.area,
             volume: d0.volume,
+            horizon_min: config.drift_horizon_min,
         })
 }
 
@@ -255,8 +256,12 @@ fn checkpoint_targets(
     ck: &checkpoint::Checkpoint,
 ) -> Option<crate::scheme::step::InvariantTargets> {
     match ck.targets {
-        Some((area, volume)) => Some(crate::scheme::step::InvariantTargets { area, volume })
-            .filter(|_| config.hold_invariants),
+        Some((area, volume)) => Some(crate::scheme::step::InvariantTargets {
+            area,
+            volume,
+            horizon_min: config.drift_horizon_min,
+        })
+        .filter(|_| config.hold_invariants),
         None => targets(config, &ck.diag0),
     }
 }

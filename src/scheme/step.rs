@@ -316,6 +316,15 @@ pub struct InvariantTargets {
     pub area: f64,
     /// |Ω⁰|.
     pub volume: f64,
+    /// The shortest horizon t_min (`--drift-horizon-min`, 0 by default): the correction's
+    /// rates are those of [`drift_horizon`]'s t_c, times t_c / max(t_c, t_min). At τ far
+    /// below the rate form's mesh time scale h²/D the discrete area drifts fastest (the
+    /// interpolated mesh relaxing after t = 0), and a horizon of about τ turns that drift
+    /// of the mesh into an impulse on the flow: (D) asks div_P u = g with g of the drift's
+    /// rate, λ answers the normal expansion with λ ∝ g/τ, and at round-off deficits λ grows
+    /// like 1/τ² (measured: perturbed sphere at τ = 2e−6, λ = 5e4 and E_kin 3e−7 → 1.8e−2
+    /// in the first BDF2 step; results/adaptive.md, session 24).
+    pub horizon_min: f64,
 }
 
 /// Everything that is built once per run and reused every step.
@@ -720,6 +729,14 @@ impl Stepper {
                     ((tg.area - area) / (t_c * area), (tg.volume - volume) / t_c)
                 }
             };
+            // The floor stretches both rates (BDF2's memory term with them) to land within
+            // max(t_c, t_min) instead of t_c; without a floor the factor is exactly 1.
+            let slow = if tg.horizon_min > t_c {
+                t_c / tg.horizon_min
+            } else {
+                1.0
+            };
+            let (g, vr) = (g * slow, vr * slow);
             let nv = surface.velocity.n_nodes;
             let weights = pressure_integrals(surface, &self.re)?;
             for (j, w) in weights.iter().enumerate() {

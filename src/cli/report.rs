@@ -22,7 +22,7 @@ pub fn mesh_info(spec: &str, order: usize, json: bool) -> Result<()> {
         "mesh": spec, "order": order, "vertices": report.vertices, "triangles": report.triangles,
         "edges": report.edges, "genus": report.genus, "closed": true, "manifold": true,
         "orientation": if report.flipped { "outward (flipped from inward)" } else { "outward" },
-        "area": area, "volume": volume, "reduced_volume": v_red, "h": h, "q_s": q_s, "q_t_max": q_t,
+        "area": area, "volume": volume, "reduced_volume": v_red, "h": h, "h_t_min": h / q_s, "q_s": q_s, "q_t_max": q_t,
         "pk_nodes": s.velocity.n_nodes, "notices": report.notices,
     });
     if json {
@@ -47,6 +47,9 @@ pub fn mesh_info(spec: &str, order: usize, json: bool) -> Result<()> {
         println!("volume          {volume:.10}");
         println!("reduced volume  {v_red:.6}");
         println!("h               {h:.6}");
+        // The rate form's finest mesh time scale is (min h_T)²/D: the scale for
+        // `--drift-horizon-min` (method §10).
+        println!("min h_T         {:.6}", h / q_s);
         println!("q_S             {q_s:.4}");
         println!("max q_T         {q_t:.4}");
     }

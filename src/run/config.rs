@@ -200,7 +200,8 @@ pub struct RunOptions {
     /// steered back over at least T time units, never faster. Off (0) by default. Useful where
     /// τ falls far below the rate form's mesh time scale h²/D (tight tolerances, a small
     /// initial τ): there the correction otherwise turns the discrete area's fast drift while
-    /// the mesh relaxes into an impulse on the flow. A T of about h_min²/D removes it
+    /// the mesh relaxes into an impulse on the flow. A T of about (min h_T)²/D (`mesh-info`
+    /// prints min h_T) removes it
     /// (results/adaptive.md, session 24). Needs the drift correction.
     #[arg(long, value_name = "T")]
     pub drift_horizon_min: Option<f64>,

@@ -17,12 +17,13 @@ pub fn mesh_info(spec: &str, order: usize, json: bool) -> Result<()> {
     let (area, volume) = fds_gpu::measure::area_volume(&s, &re)
         .ok_or_else(|| anyhow::anyhow!("{spec}: a curved element is inverted"))?;
     let (h, q_s, q_t) = s.edge_stats();
+    let h_t_min = h / q_s;
     let v_red = 6.0 * std::f64::consts::PI.sqrt() * volume / area.powf(1.5);
     let info = serde_json::json!({
         "mesh": spec, "order": order, "vertices": report.vertices, "triangles": report.triangles,
         "edges": report.edges, "genus": report.genus, "closed": true, "manifold": true,
         "orientation": if report.flipped { "outward (flipped from inward)" } else { "outward" },
-        "area": area, "volume": volume, "reduced_volume": v_red, "h": h, "h_t_min": h / q_s, "q_s": q_s, "q_t_max": q_t,
+        "area": area, "volume": volume, "reduced_volume": v_red, "h": h, "h_t_min": h_t_min, "q_s": q_s, "q_t_max": q_t,
         "pk_nodes": s.velocity.n_nodes, "notices": report.notices,
     });
     if json {
@@ -49,7 +50,7 @@ pub fn mesh_info(spec: &str, order: usize, json: bool) -> Result<()> {
         println!("h               {h:.6}");
         // The rate form's finest mesh time scale is (min h_T)²/D: the scale for
         // `--drift-horizon-min` (method §10).
-        println!("min h_T         {:.6}", h / q_s);
+        println!("min h_T         {h_t_min:.6}");
         println!("q_S             {q_s:.4}");
         println!("max q_T         {q_t:.4}");
     }

@@ -201,8 +201,8 @@ pub struct RunOptions {
     /// τ falls far below the rate form's mesh time scale h²/D (tight tolerances, a small
     /// initial τ): there the correction otherwise turns the discrete area's fast drift while
     /// the mesh relaxes into an impulse on the flow. A T of about (min h_T)²/D (`mesh-info`
-    /// prints min h_T) removes it
-    /// (results/adaptive.md, session 24). Needs the drift correction.
+    /// prints min h_T) removes it (results/adaptive.md, session 24). Needs the drift
+    /// correction.
     #[arg(long, value_name = "T")]
     pub drift_horizon_min: Option<f64>,
     /// Momentum conservation (method §5, *Momentum*): after each step u loses the rigid

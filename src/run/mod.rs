@@ -131,11 +131,21 @@ fn surface_energy(
 /// The drift correction's targets: the initial area, and the initial volume where the
 /// constraint holds it.
 fn targets(config: &RunConfig, d0: &Diagnostics) -> Option<crate::scheme::step::InvariantTargets> {
+    held_targets(config, d0.area, d0.volume)
+}
+
+/// The drift correction's targets (area, volume) with the run's horizon floor, where the
+/// run holds the invariants.
+fn held_targets(
+    config: &RunConfig,
+    area: f64,
+    volume: f64,
+) -> Option<crate::scheme::step::InvariantTargets> {
     config
         .hold_invariants
         .then_some(crate::scheme::step::InvariantTargets {
-            area: d0.area,
-            volume: d0.volume,
+            area,
+            volume,
             horizon_min: config.drift_horizon_min,
         })
 }
@@ -256,12 +266,7 @@ fn checkpoint_targets(
     ck: &checkpoint::Checkpoint,
 ) -> Option<crate::scheme::step::InvariantTargets> {
     match ck.targets {
-        Some((area, volume)) => Some(crate::scheme::step::InvariantTargets {
-            area,
-            volume,
-            horizon_min: config.drift_horizon_min,
-        })
-        .filter(|_| config.hold_invariants),
+        Some((area, volume)) => held_targets(config, area, volume),
         None => targets(config, &ck.diag0),
     }
 }

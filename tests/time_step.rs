@@ -444,6 +444,8 @@ fn work_precision_richardson_reference() {
         },
         reuse: false,
         schemes: &[],
+        fixed_schemes: &[],
+        adaptive_schemes: &[],
     };
     let refused = fds_gpu::study::work_precision(&study(None), &dir.path().join("a"), flag());
     assert!(
@@ -478,6 +480,78 @@ fn work_precision_richardson_reference() {
     assert!(csv.contains("reference: Richardson extrapolation (order 1)"));
     assert!(csv.contains("observed order from tau"));
     assert!(csv.contains(fds_gpu::study::WORK_PRECISION_HEADER));
+}
+
+/// The adaptive reference of `study work-precision` (`--reference-tol`): an adaptive run
+/// with the ladder's options at the reference's tolerance. A ladder run at the same
+/// tolerance is the same computation, and runs are deterministic, so its errors are 0
+/// exactly; a looser ladder run's are not; a reference looser than a ladder run is refused
+/// before anything runs.
+#[test]
+fn work_precision_adaptive_reference() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let flag = || std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let study = |tols: &'static [f64], reference: f64| fds_gpu::study::WorkPrecision {
+        scenario: "perturbed-sphere",
+        mesh: Some("perturbed-sphere:1"),
+        t_end: 0.5,
+        taus: &[0.01],
+        tols,
+        reference: fds_gpu::study::Reference::Adaptive(reference),
+        base: RunOptions {
+            mesh_diffusivity: Some(10.0),
+            remesh: Some(false),
+            ..Default::default()
+        },
+        reuse: false,
+        schemes: &[],
+        fixed_schemes: &[],
+        adaptive_schemes: &[],
+    };
+    let refused =
+        fds_gpu::study::work_precision(&study(&[1e-4], 1e-2), &dir.path().join("a"), flag());
+    assert!(
+        matches!(refused, Err(fds_gpu::run::RunError::StudyReference(_))),
+        "a reference looser than a ladder run was not refused"
+    );
+    // A ladder scheme that is not one of the study's would silently not run.
+    let stray = fds_gpu::study::WorkPrecision {
+        fixed_schemes: &[fds_gpu::scheme::step::TimeScheme::Bdf2],
+        ..study(&[1e-2], 1e-2)
+    };
+    assert!(
+        fds_gpu::study::work_precision(&stray, &dir.path().join("c"), flag()).is_err(),
+        "a fixed ladder of a scheme outside the study was not refused"
+    );
+    let rows =
+        fds_gpu::study::work_precision(&study(&[1e-2, 1e-4], 1e-4), &dir.path().join("b"), flag())
+            .expect("study");
+    let names: Vec<_> = rows.iter().map(|r| (r.method, r.param)).collect();
+    assert_eq!(
+        names,
+        [
+            ("reference", 1e-4),
+            ("fixed", 0.01),
+            ("adaptive", 1e-2),
+            ("adaptive", 1e-4)
+        ]
+    );
+    let same = &rows[3];
+    assert_eq!(
+        (same.err_dist, same.err_e_helfrich, same.err_e_kinetic),
+        (0.0, 0.0, 0.0),
+        "the ladder's run at the reference's tolerance differs from it"
+    );
+    assert_eq!(same.steps, rows[0].steps);
+    assert!(
+        rows[2].err_e_helfrich > 0.0 && rows[1].err_e_helfrich > 0.0,
+        "{rows:?}"
+    );
+    let csv = std::fs::read_to_string(dir.path().join("b/work_precision.csv")).expect("csv");
+    assert!(
+        csv.contains("reference: adaptive tol = 0.0001 (bdf1"),
+        "{csv}"
+    );
 }
 
 /// The drift correction keeps its rate when τ falls at once (method §10, the horizon
@@ -622,6 +696,8 @@ fn a_run_continued_from_a_checkpoint_is_the_same_trajectory() {
         },
         reuse: false,
         schemes: &[],
+        fixed_schemes: &[],
+        adaptive_schemes: &[],
     };
     let rows =
         fds_gpu::study::work_precision(&study, &dir.path().join("wp"), flag()).expect("study");

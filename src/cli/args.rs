@@ -187,9 +187,21 @@ pub struct WorkPrecisionArgs {
     /// `--time-scheme`'s).
     #[arg(long, value_delimiter = ',', value_name = "bdf1,bdf2")]
     pub time_schemes: Vec<fds_gpu::scheme::step::TimeScheme>,
+    /// The schemes of the fixed-τ ladder, where not all of `--time-schemes` (for example
+    /// bdf1's fixed τ against bdf2's controller). Default: all of them.
+    #[arg(long, value_delimiter = ',', value_name = "bdf1,bdf2")]
+    pub fixed_schemes: Vec<fds_gpu::scheme::step::TimeScheme>,
+    /// The schemes of the adaptive ladder, where not all of `--time-schemes`. Default: all.
+    #[arg(long, value_delimiter = ',', value_name = "bdf1,bdf2")]
+    pub adaptive_schemes: Vec<fds_gpu::scheme::step::TimeScheme>,
     /// τ of the reference run (fixed).
-    #[arg(long, required_unless_present = "reference_richardson")]
+    #[arg(long, required_unless_present_any = ["reference_richardson", "reference_tol"])]
     pub reference_tau: Option<f64>,
+    /// Instead of a fixed-τ reference: an adaptive run at this tolerance (the ladder's
+    /// adaptive options), for a start whose transient is faster than any fixed τ that fits
+    /// (the bunny's bending burst). Tighter than every `--tols`.
+    #[arg(long, conflicts_with_all = ["reference_tau", "reference_richardson"])]
+    pub reference_tol: Option<f64>,
     /// Instead of a reference run: the Richardson extrapolation of the two finest fixed
     /// runs of the ladder (order of the last scheme; needs `--remesh off`). A third fixed
     /// τ at the same ratio gives the observed order that checks it.

@@ -151,9 +151,10 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 t_end: a.t_end,
                 taus: &taus,
                 tols: &tols,
-                reference: match a.reference_tau {
-                    Some(tau) => fds_gpu::study::Reference::Fixed(tau),
-                    None => fds_gpu::study::Reference::Richardson,
+                reference: match (a.reference_tau, a.reference_tol) {
+                    (Some(tau), _) => fds_gpu::study::Reference::Fixed(tau),
+                    (None, Some(tol)) => fds_gpu::study::Reference::Adaptive(tol),
+                    (None, None) => fds_gpu::study::Reference::Richardson,
                 },
                 base: fds_gpu::run::RunOptions {
                     order: a.order,
@@ -164,6 +165,8 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 },
                 reuse: a.reuse,
                 schemes: &schemes,
+                fixed_schemes: &a.fixed_schemes,
+                adaptive_schemes: &a.adaptive_schemes,
             };
             fds_gpu::study::work_precision(&study, &out, interrupt)?;
             print!(

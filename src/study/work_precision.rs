@@ -15,6 +15,13 @@ use std::sync::Arc;
 pub enum Reference {
     /// One fixed-τ run of the last scheme at this τ (directory `reference`).
     Fixed(f64),
+    /// One adaptive run of the last scheme at this tolerance (directory `reference`), with
+    /// the ladder's adaptive options. For a start with a transient faster than any fixed τ
+    /// that fits (the bunny's bending burst, shorter than 5e−6): the controller resolves it
+    /// with small steps and then grows τ, where a fixed τ small enough for the burst would
+    /// take that τ to T. It is checked as the fixed reference is, by the ladder's own
+    /// tolerances converging towards it.
+    Adaptive(f64),
     /// The Richardson extrapolation of the last scheme's two finest fixed-τ runs of the
     /// ladder, τ_f < τ_c with r = τ_c/τ_f and the scheme's order p: every quantity Q (E_H,
     /// E_kin and each P_k node of X(T)) is Q_f + (Q_f − Q_c)/(r^p − 1). Its error is one
@@ -46,6 +53,12 @@ pub struct WorkPrecision<'a> {
     /// The time schemes whose ladders run (method names `fixed`, `adaptive` for bdf1 and
     /// `fixed-bdf2`, `adaptive-bdf2` for bdf2); the reference takes the last one.
     pub schemes: &'a [TimeScheme],
+    /// The schemes of the fixed-τ ladder, where not all of `schemes` (empty: `schemes`):
+    /// for a study that sets one scheme's fixed τ against another's controller without
+    /// paying for every ladder of both.
+    pub fixed_schemes: &'a [TimeScheme],
+    /// The schemes of the adaptive ladder, where not all of `schemes` (empty: `schemes`).
+    pub adaptive_schemes: &'a [TimeScheme],
 }
 
 /// The τ a fixed run takes for a requested `tau`: a whole number of steps over the time
@@ -173,6 +186,16 @@ pub fn work_precision(
             ));
         }
     }
+    // A reference looser than a ladder run would measure that run against a less accurate
+    // one.
+    if let Reference::Adaptive(tol) = study.reference {
+        if !(tol.is_finite() && tol > 0.0) || study.tols.iter().any(|&t| t < tol) {
+            return Err(RunError::StudyReference(format!(
+                "the adaptive reference's tolerance {tol:e} must be > 0 and at most every \
+                 --tols value"
+            )));
+        }
+    }
     let opts = |tau: Option<f64>, tol: Option<f64>, scheme: TimeScheme| {
         let mut o = RunOptions {
             scenario: Some(study.scenario.into()),
@@ -206,13 +229,14 @@ pub fn work_precision(
         }
         o
     };
+    let run_reference = |o: RunOptions| {
+        let dir = out.join("reference");
+        reused_or(&dir, o, study.reuse, interrupt.clone(), run_state)
+            .map(|(rs, r)| Some((rs, r.surface)))
+    };
     let fixed_reference = match study.reference {
-        Reference::Fixed(tau) => {
-            let o = opts(Some(tau), None, reference_scheme);
-            let dir = out.join("reference");
-            let (rs, r) = reused_or(&dir, o, study.reuse, interrupt.clone(), run_state)?;
-            Some((rs, r.surface))
-        }
+        Reference::Fixed(tau) => run_reference(opts(Some(tau), None, reference_scheme))?,
+        Reference::Adaptive(tol) => run_reference(opts(None, Some(tol), reference_scheme))?,
         Reference::Richardson => None,
     };
     // A ladder run that does not reach T (the guard stopped it) is a result too: it is
@@ -236,29 +260,35 @@ pub fn work_precision(
         }
         Ok::<(), RunError>(())
     };
+    let fixed_schemes = subset_or_all(study.fixed_schemes, schemes, "fixed-schemes")?;
+    let adaptive_schemes = subset_or_all(study.adaptive_schemes, schemes, "adaptive-schemes")?;
     for &scheme in schemes {
         // bdf1 keeps the directory names of single-scheme studies (so --reuse finds them).
         let suffix = match scheme {
             TimeScheme::Bdf1 => "",
             TimeScheme::Bdf2 => "-bdf2",
         };
-        for (i, &tau) in study.taus.iter().enumerate() {
-            ladder(
-                scheme,
-                false,
-                format!("fixed{i}{suffix}"),
-                fixed_tau(span, tau),
-                opts(Some(tau), None, scheme),
-            )?;
+        if fixed_schemes.contains(&scheme) {
+            for (i, &tau) in study.taus.iter().enumerate() {
+                ladder(
+                    scheme,
+                    false,
+                    format!("fixed{i}{suffix}"),
+                    fixed_tau(span, tau),
+                    opts(Some(tau), None, scheme),
+                )?;
+            }
         }
-        for (i, &tol) in study.tols.iter().enumerate() {
-            ladder(
-                scheme,
-                true,
-                format!("adaptive{i}{suffix}"),
-                tol,
-                opts(None, Some(tol), scheme),
-            )?;
+        if adaptive_schemes.contains(&scheme) {
+            for (i, &tol) in study.tols.iter().enumerate() {
+                ladder(
+                    scheme,
+                    true,
+                    format!("adaptive{i}{suffix}"),
+                    tol,
+                    opts(None, Some(tol), scheme),
+                )?;
+            }
         }
     }
     let reference = match fixed_reference {
@@ -267,7 +297,10 @@ pub fn work_precision(
             e_kinetic: rs.e_kinetic_final,
             row: WorkRow {
                 method: "reference",
-                param: rs.tau,
+                param: match study.reference {
+                    Reference::Adaptive(tol) => tol,
+                    _ => rs.tau,
+                },
                 steps: rs.steps,
                 rejected: rs.rejected_steps,
                 wall_s: rs.wall_seconds,
@@ -277,7 +310,15 @@ pub fn work_precision(
                 max_d_area: rs.e_area,
             },
             surface,
-            what: format!("fixed tau = {} ({})", rs.tau, reference_scheme.name()),
+            what: match study.reference {
+                Reference::Adaptive(tol) => format!(
+                    "adaptive tol = {tol} ({}, {} steps, {} rejected)",
+                    reference_scheme.name(),
+                    rs.steps,
+                    rs.rejected_steps
+                ),
+                _ => format!("fixed tau = {} ({})", rs.tau, reference_scheme.name()),
+            },
         },
         None => extrapolated_reference(&done, study, span, reference_scheme)?,
     };
@@ -308,6 +349,23 @@ pub fn work_precision(
     }
     write_work_precision(out, study, t0, &reference.what, &rows, &failed)?;
     Ok(rows)
+}
+
+/// `some` where it names schemes (each must be one of the study's `all`, or it would
+/// silently not run), else `all`.
+fn subset_or_all<'s>(
+    some: &'s [TimeScheme],
+    all: &'s [TimeScheme],
+    name: &'static str,
+) -> Result<&'s [TimeScheme], RunError> {
+    if let Some(s) = some.iter().find(|s| !all.contains(s)) {
+        return Err(RunError::Config(crate::run::config::ConfigError::Invalid {
+            name,
+            value: s.name().into(),
+            why: "not one of the study's --time-schemes".into(),
+        }));
+    }
+    Ok(if some.is_empty() { all } else { some })
 }
 
 /// The Richardson reference ([`Reference::Richardson`]) from the completed fixed runs of

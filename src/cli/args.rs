@@ -210,6 +210,10 @@ pub struct WorkPrecisionArgs {
     /// Initial τ of the adaptive runs (default: the scene's).
     #[arg(long)]
     pub tau: Option<f64>,
+    /// Largest τ of the adaptive runs (as `run --tau-max`; default: the smaller of T/10 and
+    /// the stability cap).
+    #[arg(long)]
+    pub tau_max: Option<f64>,
     #[command(flatten)]
     pub scheme: StudyScheme,
     /// Re (default: the scene's).

@@ -159,6 +159,7 @@ pub fn study_cmd(what: StudyKind) -> Result<()> {
                 base: fds_gpu::run::RunOptions {
                     order: a.order,
                     tau: a.tau,
+                    tau_max: a.tau_max,
                     re: a.re,
                     be: a.be,
                     ..a.scheme.options()

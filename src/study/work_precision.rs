@@ -221,6 +221,9 @@ pub fn work_precision(
             o.tau = Some(fixed_tau(span, tau));
             o.steps = Some(fixed_steps(span, tau) as usize);
             o.adaptive = Some(false);
+            // The adaptive runs' bound; a fixed run has none, and keeps the configuration
+            // (for --reuse) of a study without it.
+            o.tau_max = None;
         }
         if let Some(tol) = tol {
             o.adaptive = Some(true);

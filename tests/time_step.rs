@@ -976,6 +976,12 @@ fn a_horizon_floor_keeps_the_drift_correction_from_kicking_the_flow() {
         "the control did not show the impulse: {}",
         control.status
     );
+    // The stop names the remedy, with the mesh time scale it computed.
+    assert!(
+        control.status.contains("--drift-horizon-min"),
+        "the stop does not name the floor: {}",
+        control.status
+    );
     let dir = tmp.path().join("floor");
     let s = run(&dir, o(Some(5e-3)));
     assert_eq!(s.status, "completed", "{}", s.status);

@@ -189,7 +189,7 @@ impl Run {
             self.control.trip_tau = tau;
             return Err(Trip {
                 why: format!(
-                    "E_total grew from {prev:e} to {e_new:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}{} (½∫|u|² {:.6e} → {:.6e}, E_H {:.6e} → {:.6e})",
+                    "E_total grew from {prev:e} to {e_new:e} in one step, by {growth:.3e} relative, beyond the energy law's bound {bound:.3e}{} (½∫|u|² {:.6e} → {:.6e}, E_H {:.6e} → {:.6e}){}",
                     if work > 0.0 {
                         format!(" (with the drift correction's work {work:.3e})")
                     } else {
@@ -199,6 +199,7 @@ impl Run {
                     d.e_total - d.e_helfrich,
                     self.diag.e_total_law() - (self.diag.e_total - self.diag.e_helfrich),
                     e_new - (d.e_total - d.e_helfrich),
+                    self.horizon_hint(tau, work),
                 ),
                 energy: Some(growth / bound.max(f64::MIN_POSITIVE)),
             });
@@ -209,6 +210,33 @@ impl Run {
             bound,
             est_seconds,
         })
+    }
+
+    /// A hint for an energy-law stop that the drift correction may have caused: with the
+    /// correction on, no horizon floor and τ below the rate form's mesh time scale
+    /// (min h_T)²/D, the correction turns the discrete area's fast drift while the mesh
+    /// relaxes into an impulse on the flow (method §10, *A floor on the horizon*; measured:
+    /// bunny:5k at τ = 1e−7 stops in step 2 without the floor and runs with it). Empty
+    /// otherwise.
+    fn horizon_hint(&self, tau: f64, work: f64) -> String {
+        let c = &self.config;
+        let Some(d) = c.mesh_diffusivity else {
+            return String::new();
+        };
+        if !c.hold_invariants || c.drift_horizon_min > 0.0 || work <= 0.0 {
+            return String::new();
+        }
+        let (h, q_s, _) = self.surface.edge_stats();
+        let t_mesh = (h / q_s).powi(2) / d;
+        if tau < t_mesh {
+            format!(
+                "; τ is below the rate form's mesh time scale (min h_T)²/D = {t_mesh:.2e}, where \
+                 the drift correction can kick the flow: --drift-horizon-min {t_mesh:.2e} \
+                 keeps it from doing so"
+            )
+        } else {
+            String::new()
+        }
     }
 
     /// The energy law's allowance for one step: E_total^{n+1} ≤ E_total^n (1 + b) plus

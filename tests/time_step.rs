@@ -523,6 +523,23 @@ fn work_precision_adaptive_reference() {
         fds_gpu::study::work_precision(&stray, &dir.path().join("c"), flag()).is_err(),
         "a fixed ladder of a scheme outside the study was not refused"
     );
+    // A Richardson reference needs the fixed ladder of the reference scheme (the last).
+    use fds_gpu::scheme::step::TimeScheme::{Bdf1, Bdf2};
+    let no_ladder = fds_gpu::study::WorkPrecision {
+        schemes: &[Bdf1, Bdf2],
+        fixed_schemes: &[Bdf1],
+        reference: fds_gpu::study::Reference::Richardson,
+        taus: &[0.01, 0.005],
+        ..study(&[1e-2], 1e-2)
+    };
+    assert!(
+        matches!(
+            fds_gpu::study::work_precision(&no_ladder, &dir.path().join("d"), flag()),
+            Err(fds_gpu::run::RunError::StudyReference(_))
+        ),
+        "a Richardson reference without its scheme's fixed ladder was not refused"
+    );
+    assert!(!dir.path().join("d").exists(), "a refused study ran");
     let rows =
         fds_gpu::study::work_precision(&study(&[1e-2, 1e-4], 1e-4), &dir.path().join("b"), flag())
             .expect("study");
@@ -976,7 +993,7 @@ fn a_horizon_floor_keeps_the_drift_correction_from_kicking_the_flow() {
         "the control did not show the impulse: {}",
         control.status
     );
-    // The stop names the remedy, with the mesh time scale it computed.
+    // The stop names the remedy.
     assert!(
         control.status.contains("--drift-horizon-min"),
         "the stop does not name the floor: {}",

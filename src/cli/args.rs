@@ -199,7 +199,8 @@ pub struct WorkPrecisionArgs {
     pub reference_tau: Option<f64>,
     /// Instead of a fixed-τ reference: an adaptive run at this tolerance (the ladder's
     /// adaptive options), for a start whose transient is faster than any fixed τ that fits
-    /// (the bunny's bending burst). Tighter than every `--tols`.
+    /// (the bunny's bending burst). At most every `--tols` value (a ladder run at the same
+    /// tolerance reproduces it).
     #[arg(long, conflicts_with_all = ["reference_tau", "reference_richardson"])]
     pub reference_tol: Option<f64>,
     /// Instead of a reference run: the Richardson extrapolation of the two finest fixed

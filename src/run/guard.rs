@@ -212,12 +212,13 @@ impl Run {
         })
     }
 
-    /// A hint for an energy-law stop that the drift correction may have caused: with the
-    /// correction on, no horizon floor and τ below the rate form's mesh time scale
-    /// (min h_T)²/D, the correction turns the discrete area's fast drift while the mesh
-    /// relaxes into an impulse on the flow (method §10, *A floor on the horizon*; measured:
-    /// bunny:5k at τ = 1e−7 stops in step 2 without the floor and runs with it). Empty
-    /// otherwise.
+    /// A hint for an energy-law stop or rejection that the drift correction may have
+    /// caused: with the correction on, no horizon floor and its horizon t_c (τ at constant
+    /// τ) below the rate form's mesh time scale (min h_T)²/D, the correction turns the
+    /// discrete area's fast drift while the mesh relaxes into an impulse on the flow
+    /// (method §10, *A floor on the horizon*; measured: bunny:5k at τ = 1e−7 stops in step
+    /// 2 without the floor and runs with it). min h_T is that of the attempted surface,
+    /// which the q_S guard has already passed. Empty otherwise.
     fn horizon_hint(&self, tau: f64, work: f64) -> String {
         let c = &self.config;
         let Some(d) = c.mesh_diffusivity else {
@@ -228,11 +229,13 @@ impl Run {
         }
         let (h, q_s, _) = self.surface.edge_stats();
         let t_mesh = (h / q_s).powi(2) / d;
-        if tau < t_mesh {
+        // The floor acts on the horizon, which stays above τ for a while after τ falls.
+        let t_c = self.state.drift_horizon.max(tau);
+        if t_c < t_mesh {
             format!(
-                "; τ is below the rate form's mesh time scale (min h_T)²/D = {t_mesh:.2e}, where \
-                 the drift correction can kick the flow: --drift-horizon-min {t_mesh:.2e} \
-                 keeps it from doing so"
+                "; the drift correction's horizon {t_c:.2e} is below the rate form's mesh time \
+                 scale (min h_T)²/D = {t_mesh:.2e}, where the correction can kick the flow: \
+                 --drift-horizon-min {t_mesh:.2e} keeps it from doing so"
             )
         } else {
             String::new()

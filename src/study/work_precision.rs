@@ -1,5 +1,6 @@
 //! Error against run time: a ladder of fixed τ and a ladder of tolerances of the adaptive
-//! controller, each run measured at T against one fine fixed-τ reference
+//! controller, each run measured at T against one fine reference (a fixed-τ run, an
+//! adaptive run at a tight tolerance, or the Richardson extrapolation of the ladder)
 //! (`work_precision.csv`, `work_precision.png`).
 
 use super::{reused_or, run_state, run_with_state, time_span};
@@ -20,7 +21,8 @@ pub enum Reference {
     /// that fits (the bunny's bending burst, shorter than 5e−6): the controller resolves it
     /// with small steps and then grows τ, where a fixed τ small enough for the burst would
     /// take that τ to T. It is checked as the fixed reference is, by the ladder's own
-    /// tolerances converging towards it.
+    /// tolerances of its scheme converging towards it (where `adaptive_schemes` includes
+    /// that scheme).
     Adaptive(f64),
     /// The Richardson extrapolation of the last scheme's two finest fixed-τ runs of the
     /// ladder, τ_f < τ_c with r = τ_c/τ_f and the scheme's order p: every quantity Q (E_H,
@@ -46,7 +48,7 @@ pub struct WorkPrecision<'a> {
     /// The reference the errors are measured from.
     pub reference: Reference,
     /// Options every run shares (Re, Be, `--mesh-diffusivity`, the adaptive runs' initial
-    /// τ as `tau`, …).
+    /// τ as `tau` and their largest as `tau_max`, …).
     pub base: RunOptions,
     /// Reuse finished runs in the output directory.
     pub reuse: bool,
@@ -171,8 +173,27 @@ pub fn work_precision(
         }));
     }
     let reference_scheme = *schemes.last().unwrap_or(&TimeScheme::Bdf1);
+    // Checked before any run, so that a bad setting costs no reference run.
+    let fixed_schemes = subset_or_all(study.fixed_schemes, schemes, "fixed-schemes")?;
+    let adaptive_schemes = subset_or_all(study.adaptive_schemes, schemes, "adaptive-schemes")?;
+    if let Some(v) = study.base.tau_max {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(RunError::Config(crate::run::config::ConfigError::Invalid {
+                name: "tau-max",
+                value: format!("{v:e}"),
+                why: "must be finite and > 0".into(),
+            }));
+        }
+    }
     // The extrapolation combines two fixed runs node by node; checked before any run.
     if study.reference == Reference::Richardson {
+        if !fixed_schemes.contains(&reference_scheme) {
+            return Err(RunError::StudyReference(format!(
+                "a Richardson reference extrapolates the fixed runs of the reference scheme \
+                 ({}, the last of --time-schemes), so --fixed-schemes must include it",
+                reference_scheme.name()
+            )));
+        }
         if study.taus.len() < 2 {
             return Err(RunError::StudyReference(
                 "a Richardson reference needs at least two fixed τ (--taus)".into(),
@@ -263,8 +284,6 @@ pub fn work_precision(
         }
         Ok::<(), RunError>(())
     };
-    let fixed_schemes = subset_or_all(study.fixed_schemes, schemes, "fixed-schemes")?;
-    let adaptive_schemes = subset_or_all(study.adaptive_schemes, schemes, "adaptive-schemes")?;
     for &scheme in schemes {
         // bdf1 keeps the directory names of single-scheme studies (so --reuse finds them).
         let suffix = match scheme {

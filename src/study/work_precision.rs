@@ -176,15 +176,6 @@ pub fn work_precision(
     // Checked before any run, so that a bad setting costs no reference run.
     let fixed_schemes = subset_or_all(study.fixed_schemes, schemes, "fixed-schemes")?;
     let adaptive_schemes = subset_or_all(study.adaptive_schemes, schemes, "adaptive-schemes")?;
-    if let Some(v) = study.base.tau_max {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(RunError::Config(crate::run::config::ConfigError::Invalid {
-                name: "tau-max",
-                value: format!("{v:e}"),
-                why: "must be finite and > 0".into(),
-            }));
-        }
-    }
     // The extrapolation combines two fixed runs node by node; checked before any run.
     if study.reference == Reference::Richardson {
         if !fixed_schemes.contains(&reference_scheme) {
@@ -253,6 +244,13 @@ pub fn work_precision(
         }
         o
     };
+    // The adaptive runs share every option but their tolerance: resolving one here refuses
+    // a bad setting of theirs (`--tau-max`, …) with the run's own check before any run.
+    if let (Some(&tol), Some(&scheme)) = (study.tols.first(), adaptive_schemes.first()) {
+        opts(None, Some(tol), scheme)
+            .resolve()
+            .map_err(RunError::Config)?;
+    }
     let run_reference = |o: RunOptions| {
         let dir = out.join("reference");
         reused_or(&dir, o, study.reuse, interrupt.clone(), run_state)
@@ -314,34 +312,41 @@ pub fn work_precision(
         }
     }
     let reference = match fixed_reference {
-        Some((rs, surface)) => RefState {
-            e_helfrich: rs.e_helfrich_final,
-            e_kinetic: rs.e_kinetic_final,
-            row: WorkRow {
-                method: "reference",
-                param: match study.reference {
-                    Reference::Adaptive(tol) => tol,
-                    _ => rs.tau,
-                },
-                steps: rs.steps,
-                rejected: rs.rejected_steps,
-                wall_s: rs.wall_seconds,
-                err_dist: 0.0,
-                err_e_helfrich: 0.0,
-                err_e_kinetic: 0.0,
-                max_d_area: rs.e_area,
-            },
-            surface,
-            what: match study.reference {
-                Reference::Adaptive(tol) => format!(
-                    "adaptive tol = {tol} ({}, {} steps, {} rejected)",
-                    reference_scheme.name(),
-                    rs.steps,
-                    rs.rejected_steps
+        Some((rs, surface)) => {
+            // The reference row's param is its τ or its tolerance.
+            let (param, what) = match study.reference {
+                Reference::Adaptive(tol) => (
+                    tol,
+                    format!(
+                        "adaptive tol = {tol} ({}, {} steps, {} rejected)",
+                        reference_scheme.name(),
+                        rs.steps,
+                        rs.rejected_steps
+                    ),
                 ),
-                _ => format!("fixed tau = {} ({})", rs.tau, reference_scheme.name()),
-            },
-        },
+                _ => (
+                    rs.tau,
+                    format!("fixed tau = {} ({})", rs.tau, reference_scheme.name()),
+                ),
+            };
+            RefState {
+                e_helfrich: rs.e_helfrich_final,
+                e_kinetic: rs.e_kinetic_final,
+                row: WorkRow {
+                    method: "reference",
+                    param,
+                    steps: rs.steps,
+                    rejected: rs.rejected_steps,
+                    wall_s: rs.wall_seconds,
+                    err_dist: 0.0,
+                    err_e_helfrich: 0.0,
+                    err_e_kinetic: 0.0,
+                    max_d_area: rs.e_area,
+                },
+                surface,
+                what,
+            }
+        }
         None => extrapolated_reference(&done, study, span, reference_scheme)?,
     };
     let locator = crate::mesh::distance::SurfaceDistance::new(&reference.surface);

@@ -25,75 +25,80 @@ import meshio
 import numpy as np
 
 
-def offsets(path):
+# VTK Lagrange triangle order: vertices 0, 1, 2, then the nodes of edges 01, 12, 20.
+EDGES = ((0, 1, 3), (1, 2, 4), (2, 0, 5))
+
+
+def read_p2(path):
+    """The (elements, 6, 3) node coordinates and the (elements, 6) node numbers."""
     m = meshio.read(path)
     cells = next((c.data for c in m.cells if c.data.shape[1] == 6), None)
     if cells is None:
         sys.exit(f"{path}: no 6-node (P2) triangles")
-    x = m.points
-    nrm = np.cross(x[cells[:, 1]] - x[cells[:, 0]], x[cells[:, 2]] - x[cells[:, 0]])
+    return m.points[cells], cells
+
+
+def edge_offsets(x):
+    """`along`, `sideways` and the chord length per (element, edge), each (elements, 3)."""
+    nrm = np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
     nrm /= np.linalg.norm(nrm, axis=1)[:, None]
-    along, side = {}, {}
-    # VTK Lagrange triangle order: vertices 0, 1, 2, then the nodes of edges 01, 12, 20.
-    for a, b, k in ((0, 1, 3), (1, 2, 4), (2, 0, 5)):
-        v0, v1, mid = x[cells[:, a]], x[cells[:, b]], x[cells[:, k]]
-        d = v1 - v0
+    along, side, chord = [], [], []
+    for a, b, k in EDGES:
+        d = x[:, b] - x[:, a]
         dd = (d * d).sum(1)
-        w = mid - 0.5 * (v0 + v1)
+        w = x[:, k] - 0.5 * (x[:, a] + x[:, b])
         wa = (w * d).sum(1) / dd
         rest = w - wa[:, None] * d
         rest -= (rest * nrm).sum(1)[:, None] * nrm
-        ws = np.linalg.norm(rest, axis=1) / np.sqrt(dd)
-        for node, s_a, s_s in zip(cells[:, k], np.abs(wa), ws):
-            along[node] = s_a
-            side[node] = max(side.get(node, 0.0), s_s)
-    keys = sorted(along)
-    return np.array([along[i] for i in keys]), np.array([side[i] for i in keys])
+        along.append(np.abs(wa))
+        side.append(np.linalg.norm(rest, axis=1) / np.sqrt(dd))
+        chord.append(np.sqrt(dd))
+    return np.stack(along, 1), np.stack(side, 1), np.stack(chord, 1)
 
 
-def worst_element(path):
-    """(element, min √g, largest along, largest sideways, chord ratio) of the element
-    whose P2 map has the smallest √g over a lattice of the reference triangle."""
-    m = meshio.read(path)
-    cells = next(c.data for c in m.cells if c.data.shape[1] == 6)
-    x = m.points[cells]  # (elements, 6, 3)
-    pts = [(i / 5, j / 5) for i in range(6) for j in range(6 - i)]
+def per_edge(cells, along, side):
+    """`along` and `sideways` over the unique edges (keyed by their mid-edge node);
+    `sideways` is the larger of the edge's two triangles'."""
+    mids = cells[:, 3:].ravel()
+    keys, inverse = np.unique(mids, return_inverse=True)
+    a = np.zeros(keys.size)
+    s = np.zeros(keys.size)
+    a[inverse] = along.ravel()
+    np.maximum.at(s, inverse, side.ravel())
+    return a, s
+
+
+def min_sqrt_g(x):
+    """Per element, the smallest √g of its P2 map over a lattice of the reference
+    triangle."""
     best = None
-    for xi, eta in pts:
-        l0, l1, l2 = 1 - xi - eta, xi, eta
-        # d/dxi and d/deta of the VTK-ordered P2 basis (vertices, then edges 01, 12, 20).
-        dxi = [-(4 * l0 - 1), 4 * l1 - 1, 0.0, 4 * (l0 - l1), 4 * l2, -4 * l2]
-        deta = [-(4 * l0 - 1), 0.0, 4 * l2 - 1, -4 * l1, 4 * l1, 4 * (l0 - l2)]
-        gx = np.einsum("k,ekc->ec", dxi, x)
-        ge = np.einsum("k,ekc->ec", deta, x)
-        sg = np.linalg.norm(np.cross(gx, ge), axis=1)
-        best = sg if best is None else np.minimum(best, sg)
-    e = int(np.argmin(best))
-    xe = x[e]
-    along, side, chords = [], [], []
-    n = np.cross(xe[1] - xe[0], xe[2] - xe[0])
-    n /= np.linalg.norm(n)
-    for a, b, k in ((0, 1, 3), (1, 2, 4), (2, 0, 5)):
-        d = xe[b] - xe[a]
-        w = xe[k] - 0.5 * (xe[a] + xe[b])
-        wa = w.dot(d) / d.dot(d)
-        rest = w - wa * d
-        rest -= rest.dot(n) * n
-        along.append(abs(wa))
-        side.append(np.linalg.norm(rest) / np.linalg.norm(d))
-        chords.append(np.linalg.norm(d))
-    return e, best[e], max(along), max(side), max(chords) / min(chords)
+    for i in range(6):
+        for j in range(6 - i):
+            xi, eta = i / 5, j / 5
+            l0, l1, l2 = 1 - xi - eta, xi, eta
+            # d/dxi and d/deta of the VTK-ordered P2 basis.
+            dxi = [-(4 * l0 - 1), 4 * l1 - 1, 0.0, 4 * (l0 - l1), 4 * l2, -4 * l2]
+            deta = [-(4 * l0 - 1), 0.0, 4 * l2 - 1, -4 * l1, 4 * l1, 4 * (l0 - l2)]
+            gx = np.einsum("k,ekc->ec", dxi, x)
+            ge = np.einsum("k,ekc->ec", deta, x)
+            sg = np.linalg.norm(np.cross(gx, ge), axis=1)
+            best = sg if best is None else np.minimum(best, sg)
+    return best
 
 
 def main(paths):
     for p in paths:
-        a, s = offsets(p)
-        e, sg, wa, ws, q = worst_element(p)
+        x, cells = read_p2(p)
+        along, side, chord = edge_offsets(x)
+        a, s = per_edge(cells, along, side)
+        sg = min_sqrt_g(x)
+        e = int(np.argmin(sg))
         print(
             f"{p}: {a.size} edges, along max {a.max():.3f} (p99 {np.percentile(a, 99):.3f}, "
             f"{int((a > 0.15).sum())} > 0.15), sideways max {s.max():.3f} "
-            f"(p99 {np.percentile(s, 99):.3f}); smallest sqrt(g) {sg:.2e} in element {e}: "
-            f"along {wa:.3f}, sideways {ws:.3f}, chord ratio {q:.2f}"
+            f"(p99 {np.percentile(s, 99):.3f}); smallest sqrt(g) {sg[e]:.2e} in element {e}: "
+            f"along {along[e].max():.3f}, sideways {side[e].max():.3f}, "
+            f"chord ratio {chord[e].max() / chord[e].min():.2f}"
         )
 
 

@@ -10,8 +10,8 @@ For an edge v0–v1 with mid-edge node m, d = v1 − v0 and w = m − (v0 + v1)/
   along n̂ only). It is taken for each of the edge's two triangles, the larger kept.
 Prints, per frame, the largest `along` and `sideways` over the unique edges, the 99th
 percentile of each, and how many edges have along > 0.15; then the element with the
-smallest √g = |∂_ξx × ∂_ηx| of its P2 map over 19 points of the reference triangle (a 6×6
-lattice, i.e. spacing 1/5, on and inside it), with the largest `along` and `sideways` of its
+smallest √g = |∂_ξx × ∂_ηx| of its P2 map over the 21 points of spacing 1/5 on and inside
+the reference triangle, with the largest `along` and `sideways` of its
 three edges and its longest/shortest chord ratio. The frame times are in the run's
 surface.pvd.
 

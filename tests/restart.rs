@@ -237,6 +237,33 @@ fn bdf2_predicted_adaptive_resume_is_bit_identical() {
     ]);
 }
 
+/// The same with the edge nodes moved back (`--bdf2-recenter`, method §11): the moved
+/// nodes, u, H and the history are in the checkpoint, and a resumed run moves the same
+/// nodes after the same steps. (Measured: 88 steps, 3 rejections, edge nodes moved after
+/// steps 50 and 51; at THETA ≤ 0.12 this coarse sphere's own P2 node offsets are moved
+/// and the run stops on the energy law, method §11.)
+#[test]
+fn bdf2_recentered_adaptive_resume_is_bit_identical() {
+    let csv = adaptive_resume(&[
+        "--tau",
+        "0.001",
+        "--t-end",
+        "0.3",
+        "--tol",
+        "1e-4",
+        "--time-scheme",
+        "bdf2",
+        "--bdf2-surface",
+        "predicted",
+        "--bdf2-recenter",
+        "0.15",
+    ]);
+    assert!(
+        csv.col("recentered").iter().any(|&n| n > 0.0),
+        "no edge node was moved"
+    );
+}
+
 /// The same with the step's own mesh velocity and the exact volume (the bunny's adaptive
 /// model, method §10): the (u, Y) block reads only u^n, and the checkpoint carries the rest.
 #[test]
@@ -255,7 +282,7 @@ fn implicit_mesh_velocity_adaptive_resume_is_bit_identical() {
     ]);
 }
 
-fn adaptive_resume(extra: &[&str]) {
+fn adaptive_resume(extra: &[&str]) -> Csv {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("straight"), tmp.path().join("split"));
     let common = [
@@ -313,6 +340,7 @@ fn adaptive_resume(extra: &[&str]) {
         strip_timing(&cb),
         "resumed adaptive diagnostics differ"
     );
+    ca
 }
 
 /// A header that JSON cannot hold (∞ once stood in `q_t_max` and made every checkpoint of

@@ -313,6 +313,10 @@ pub struct StudyScheme {
     /// default extrapolated).
     #[arg(long, value_name = "extrapolated|predicted")]
     pub bdf2_surface: Option<fds_gpu::scheme::step::Bdf2Surface>,
+    /// Edge-node recentering of the bdf2 runs (as `run --bdf2-recenter`; default off). The
+    /// bdf1 runs of a study keep their nodes, as they keep no `--bdf2-surface`.
+    #[arg(long, value_name = "THETA")]
+    pub bdf2_recenter: Option<f64>,
     /// The mesh velocity of the convection, lagged or implicit (as `run --mesh-velocity`;
     /// default lagged).
     #[arg(long, value_name = "lagged|implicit")]
@@ -361,6 +365,7 @@ impl StudyScheme {
             mesh_diffusivity: self.mesh_diffusivity,
             time_scheme: self.time_scheme,
             bdf2_surface: self.bdf2_surface,
+            bdf2_recenter: self.bdf2_recenter,
             mesh_velocity: self.mesh_velocity,
             remesh: self.remesh,
             hold_invariants: self.hold_invariants,

@@ -856,6 +856,144 @@ pub fn remesh(
     ))
 }
 
+/// Moves the non-vertex P_k nodes whose tangential offset from their flat position (the
+/// node's place on the straight triangle, as it was numbered) exceeds `threshold` times
+/// their edge length back to the closest point of that flat position on the curved surface,
+/// and carries the fields with them: a reparametrization of the same curved surface,
+/// with the triangulation and the vertices unchanged.
+///
+/// Why: a P2 edge folds when its mid-edge node reaches ¼ of the edge (the map's Jacobian at
+/// the vertex ∝ 1 − 4·along), and a node that drifts across its chord thins the triangle on
+/// that side. Tangential node motion carries no physics, so the node may be put back
+/// anywhere on the surface. Every field at the new node is the old P_k field evaluated at
+/// the same point of the old surface (old triangle, barycentrics), and the history fields
+/// (Y^n, u^{n−1}, …) with it: each is then the old discrete history of that surface point,
+/// so the BDF2 differences see no jump. The change of the surface is the P_k interpolation
+/// error of the old surface at the moved nodes, O(h^{k+1}).
+///
+/// `fields.pressure` is left alone: for k = 2 the pressure lives on the vertices, which do
+/// not move. For k ≥ 3 the pressure's edge nodes belong to a reparametrized triangle too,
+/// and this is not done (returns 0 moves for k ≠ 2; see the caller).
+pub fn recenter_nodes(surface: &mut Surface, fields: &mut Fields, threshold: f64) -> usize {
+    if surface.order() != 2 {
+        return 0;
+    }
+    let num = &surface.velocity;
+    let nv = surface.flat.vertices.len();
+    // Node → the triangles that hold it, in triangle order (deterministic).
+    let mut holders: Vec<Vec<usize>> = vec![Vec::new(); num.n_nodes];
+    for t in 0..surface.n_cells() {
+        for &g in &num.cell(t)[3..] {
+            holders[g].push(t);
+        }
+    }
+    let x = &surface.nodes;
+    let basis = LagrangeBasis::new(2);
+    let mut nodes = Vec::new();
+    let mut moves: Vec<(usize, OldPoint)> = Vec::new();
+    for g in nv..num.n_nodes {
+        let (t, b) = num.sources[g];
+        let v = num.cell(t);
+        let (xa, xb, xc) = (x[v[0]], x[v[1]], x[v[2]]);
+        let flat = mix3(b, [xa, xb, xc]);
+        let w = sub(x[g], flat);
+        let mut n = [0.0; 3];
+        for &s in &holders[g] {
+            let c = num.cell(s);
+            let ns = cross(sub(x[c[1]], x[c[0]]), sub(x[c[2]], x[c[0]]));
+            let l = norm(ns);
+            if l > 0.0 {
+                for i in 0..3 {
+                    n[i] += ns[i] / l;
+                }
+            }
+        }
+        let ln = norm(n);
+        if ln == 0.0 {
+            continue;
+        }
+        let n = n.map(|c| c / ln);
+        let wn = dot(w, n);
+        let wt = [w[0] - wn * n[0], w[1] - wn * n[1], w[2] - wn * n[2]];
+        // The edge's chord: the two vertices with a nonzero barycentric coordinate.
+        let ends: Vec<Vec3> = (0..3).filter(|&i| b[i] > 0.0).map(|i| x[v[i]]).collect();
+        let h = match ends.as_slice() {
+            [p, q] => norm(sub(*p, *q)),
+            _ => continue,
+        };
+        if norm(wt) <= threshold * h {
+            continue;
+        }
+        let mut best = (f64::INFINITY, None);
+        for &s in &holders[g] {
+            surface.cell_nodes(s, &mut nodes);
+            let (d, xi) = closest_on_curved_triangle(&basis, &nodes, flat);
+            if d < best.0 {
+                best = (
+                    d,
+                    Some(OldPoint {
+                        tri: s,
+                        bary: [1.0 - xi[0] - xi[1], xi[0], xi[1]],
+                    }),
+                );
+            }
+        }
+        if let (_, Some(p)) = best {
+            moves.push((g, p));
+        }
+    }
+    // All values from the old fields first (Jacobi), then written.
+    let eval = |p: OldPoint, f: &dyn Fn(usize) -> f64| -> f64 {
+        let ev = basis.eval([p.bary[1], p.bary[2]]);
+        num.cell(p.tri)
+            .iter()
+            .enumerate()
+            .map(|(a, &g)| ev.values[a] * f(g))
+            .sum()
+    };
+    let new_x: Vec<Vec3> = moves
+        .iter()
+        .map(|&(_, p)| std::array::from_fn(|c| eval(p, &|g| x[g][c])))
+        .collect();
+    let new_vectors: Vec<Vec<Vec3>> = fields
+        .vectors
+        .iter()
+        .map(|f| {
+            if f.is_empty() {
+                return Vec::new();
+            }
+            moves
+                .iter()
+                .map(|&(_, p)| std::array::from_fn(|c| eval(p, &|g| f[g][c])))
+                .collect()
+        })
+        .collect();
+    let new_scalars: Vec<Vec<f64>> = fields
+        .scalars
+        .iter()
+        .map(|f| {
+            if f.is_empty() {
+                return Vec::new();
+            }
+            moves.iter().map(|&(_, p)| eval(p, &|g| f[g])).collect()
+        })
+        .collect();
+    for (i, &(g, _)) in moves.iter().enumerate() {
+        surface.nodes[g] = new_x[i];
+        for (f, nf) in fields.vectors.iter_mut().zip(&new_vectors) {
+            if !nf.is_empty() {
+                f[g] = nf[i];
+            }
+        }
+        for (f, nf) in fields.scalars.iter_mut().zip(&new_scalars) {
+            if !nf.is_empty() {
+                f[g] = nf[i];
+            }
+        }
+    }
+    moves.len()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1155,6 +1293,63 @@ mod tests {
         assert_eq!(back.pressure.cells, r.pressure.cells);
         assert_eq!(back.velocity.n_nodes, r.nodes.len());
         assert_eq!(back.flat.vertices, r.flat.vertices);
+    }
+
+    /// Edge nodes moved along their chords (and back onto the sphere) are put back near
+    /// their edges' middles, and the fields go with them exactly: a field equal to A X + b
+    /// (and one equal to x₀) is still A X + b (x₀) at the moved nodes, because both are
+    /// the same P2 combination of the old nodes at the same old point. Nodes within the
+    /// threshold stay where they are.
+    #[test]
+    fn drifted_edge_nodes_are_put_back_with_their_fields() {
+        let (mut s, _) = crate::mesh::load::load_surface("sphere:2", 2).unwrap();
+        let nv = s.flat.vertices.len();
+        let mut shifted = 0;
+        for g in nv..s.nodes.len() {
+            if g % 3 != 0 {
+                continue;
+            }
+            let (t, b) = s.velocity.sources[g];
+            let v = s.velocity.cell(t);
+            let ends: Vec<usize> = (0..3).filter(|&i| b[i] > 0.0).map(|i| v[i]).collect();
+            let d = sub(s.nodes[ends[1]], s.nodes[ends[0]]);
+            let x: Vec3 = std::array::from_fn(|c| s.nodes[g][c] + 0.2 * d[c]);
+            let r = norm(x);
+            s.nodes[g] = x.map(|c| c / r);
+            shifted += 1;
+        }
+        let a = [[0.3, -1.2, 0.5], [0.7, 0.1, -0.4], [-0.2, 0.9, 1.1]];
+        let lin = |x: Vec3| -> Vec3 {
+            std::array::from_fn(|i| a[i][0] * x[0] + a[i][1] * x[1] + a[i][2] * x[2] + 0.1)
+        };
+        let mut f = Fields {
+            vectors: vec![s.nodes.iter().map(|&x| lin(x)).collect()],
+            scalars: vec![s.nodes.iter().map(|x| x[0]).collect()],
+            pressure: vec![],
+        };
+        let moved = recenter_nodes(&mut s, &mut f, 0.1);
+        assert_eq!(moved, shifted);
+        let mut worst: f64 = 0.0;
+        for g in nv..s.nodes.len() {
+            let (t, b) = s.velocity.sources[g];
+            let v = s.velocity.cell(t);
+            let flat = mix3(b, [s.nodes[v[0]], s.nodes[v[1]], s.nodes[v[2]]]);
+            let ends: Vec<usize> = (0..3).filter(|&i| b[i] > 0.0).map(|i| v[i]).collect();
+            let h = norm(sub(s.nodes[ends[1]], s.nodes[ends[0]]));
+            // On the sphere the offset from the chord's middle is radial: its part along the
+            // chord measures what is left of the shift.
+            let d = sub(s.nodes[ends[1]], s.nodes[ends[0]]);
+            worst = worst.max(dot(sub(s.nodes[g], flat), d).abs() / (h * h));
+            let want = lin(s.nodes[g]);
+            assert!(
+                norm(sub(f.vectors[0][g], want)) < 1e-13,
+                "node {g}: A X + b not carried"
+            );
+            assert!((f.scalars[0][g] - s.nodes[g][0]).abs() < 1e-13);
+        }
+        // The closest point of the chord's middle on the old P2 sphere: its offset along
+        // the chord is the P2 surface's deviation from the sphere's symmetry, O(h²) of h.
+        assert!(worst < 0.02, "along offset {worst} left");
     }
 
     /// Collapses and flips change the surface by O(h^{k+1}) only: area and volume move by far

@@ -243,6 +243,14 @@ pub struct RunOptions {
     /// (two solves a step; stable at several times the τ, method §11). Default extrapolated.
     #[arg(long, value_name = "extrapolated|predicted")]
     pub bdf2_surface: Option<crate::scheme::step::Bdf2Surface>,
+    /// bdf2 runs, k = 2: after each accepted step, a P2 edge node whose offset from its
+    /// edge's middle, tangential to the surface, exceeds THETA edge lengths is moved back to
+    /// the closest point of that middle on the curved surface, and u, H and the step history
+    /// are evaluated there (method §11, *Edge nodes*). The predicted S\*'s edge nodes drift
+    /// towards the fold of a P2 edge at ¼; bdf1 pulls them back itself. THETA in (0, ¼);
+    /// off by default.
+    #[arg(long, value_name = "THETA")]
+    pub bdf2_recenter: Option<f64>,
     /// The mesh velocity of the convection: `lagged`, the paper's u^n − Y^n/τ_{n−1} (the last
     /// step's node motion), or `implicit`, the step's own Y^{n+1}/τ, linearized (method §10,
     /// *Mesh velocity*: a (u, Y) block in the matrix, in the CPU and the WGSL kernels; bdf1).
@@ -410,6 +418,9 @@ pub struct RunConfig {
     /// The surface a bdf2 step integrates over.
     #[serde(default)]
     pub bdf2_surface: crate::scheme::step::Bdf2Surface,
+    /// bdf2 edge nodes moved back past this offset (None: never).
+    #[serde(default)]
+    pub bdf2_recenter: Option<f64>,
     /// The mesh velocity of the convection.
     #[serde(default)]
     pub mesh_velocity: crate::scheme::step::MeshVelocity,
@@ -702,6 +713,27 @@ impl RunOptions {
                 why: "it is the surface of the bdf2 step: it needs --time-scheme bdf2".into(),
             });
         }
+        if let Some(theta) = self.bdf2_recenter {
+            let why = if !bdf2 {
+                Some("it moves the edge nodes of the bdf2 step: it needs --time-scheme bdf2")
+            } else if order != 2 {
+                Some("it is built for P2 triangles (--order 2)")
+            } else if !(theta > 0.0 && theta < 0.25) {
+                Some(
+                    "THETA is an offset in edge lengths in (0, 0.25): a node at 0.25 along \
+                     its edge has folded it",
+                )
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                return Err(ConfigError::Invalid {
+                    name: "bdf2-recenter",
+                    value: theta.to_string(),
+                    why: why.into(),
+                });
+            }
+        }
         let hold_invariants = self.hold_invariants.unwrap_or(adaptive);
         let drift_horizon_min = match self.drift_horizon_min {
             None => 0.0,
@@ -770,6 +802,7 @@ impl RunOptions {
             }),
             time_scheme: self.time_scheme.unwrap_or_default(),
             bdf2_surface: self.bdf2_surface.unwrap_or_default(),
+            bdf2_recenter: self.bdf2_recenter,
             mesh_velocity,
             tol: positive("tol", self.tol.unwrap_or(default_tol()))?,
             tau_min: self
@@ -937,6 +970,34 @@ mod tests {
 
     /// `--bdf2-surface predicted` is the bdf2 step's surface: with bdf1 it is refused with a
     /// named error, with bdf2 it reaches the step; the default is the extrapolated S*.
+    #[test]
+    fn recentering_needs_bdf2_p2_and_a_threshold_below_the_fold() {
+        use crate::scheme::step::TimeScheme;
+        let resolve = |time_scheme, order, theta| {
+            RunOptions {
+                scenario: Some("perturbed-sphere".into()),
+                time_scheme,
+                order,
+                bdf2_recenter: Some(theta),
+                ..Default::default()
+            }
+            .resolve()
+        };
+        let bdf2 = Some(TimeScheme::Bdf2);
+        for (ts, k, theta, why) in [
+            (None, None, 0.2, "--time-scheme bdf2"),
+            (bdf2, Some(3), 0.2, "--order 2"),
+            (bdf2, None, 0.25, "(0, 0.25)"),
+            (bdf2, None, 0.0, "(0, 0.25)"),
+            (bdf2, None, f64::NAN, "(0, 0.25)"),
+        ] {
+            let e = resolve(ts, k, theta).expect_err("refused").to_string();
+            assert!(e.contains("bdf2-recenter") && e.contains(why), "{e}");
+        }
+        let c = resolve(bdf2, None, 0.2).expect("valid options");
+        assert_eq!(c.bdf2_recenter, Some(0.2));
+    }
+
     #[test]
     fn the_predicted_surface_needs_bdf2() {
         use crate::scheme::step::{Bdf2Surface, TimeScheme};

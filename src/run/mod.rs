@@ -56,8 +56,10 @@ pub struct Progress<'a> {
 pub struct RemeshEvent {
     /// Splits, collapses, flips.
     pub stats: crate::mesh::remesh::RemeshStats,
-    /// (ΔA/A, ΔV/V, ΔE_total/E_total) of the event.
+    /// (ΔA/A, ΔV/V, ΔE_total/E_total) of the event, with the recentering's before it.
     pub jumps: [f64; 3],
+    /// Edge nodes moved back by `--bdf2-recenter` after the same step.
+    pub recentered: usize,
 }
 
 /// A set-up run.
@@ -168,7 +170,7 @@ fn momentum_target(
 /// time stepping, the guard's bounds and the output may differ.
 fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Result<(), RunError> {
     let unset_or = |v: Option<f64>| v.map_or_else(|| "unset".to_string(), |v| v.to_string());
-    let fields: [(&'static str, String, String); 16] = [
+    let fields: [(&'static str, String, String); 17] = [
         (
             "scenario",
             format!("{:?}", ck.scenario),
@@ -197,6 +199,11 @@ fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Resu
             unset_or(run.mesh_diffusivity),
         ),
         ("remesh", ck.remesh.to_string(), run.remesh.to_string()),
+        (
+            "bdf2-recenter",
+            unset_or(ck.bdf2_recenter),
+            unset_or(run.bdf2_recenter),
+        ),
         (
             "hold-invariants",
             ck.hold_invariants.to_string(),
@@ -695,6 +702,7 @@ impl Run {
             remesh_jumps: event.jumps,
             triangles: self.surface.n_cells(),
             e_helfrich_surface: d.e_helfrich_surface,
+            recentered: event.recentered,
         };
         self.csv.write(&row)?;
         Ok(())
@@ -813,6 +821,7 @@ impl Run {
                 rel(self.diag.volume, before.volume),
                 rel(self.diag.e_total_law(), before.e_total_law()),
             ],
+            recentered: 0,
         };
         // The drift correction keeps its targets |S⁰|, |Ω⁰|, and the jump is steered back
         // over the next steps (at the rate jump/t_c, the drift horizon).
@@ -833,6 +842,123 @@ impl Run {
         e.q_s_max = e.q_s_max.max(self.diag.q_s);
         e.seconds.remesh += t.elapsed().as_secs_f64();
         Ok(event)
+    }
+
+    /// `--bdf2-recenter`: moves the drifted P2 edge nodes back to their edges' middles on
+    /// the curved surface (`mesh::remesh::recenter_nodes`), with u, H and the step history
+    /// (Y^n, Y^{n−1}, u^{n−1}, u^{n−2}, X⁰), and re-takes the diagnostics. Returns the
+    /// nodes moved and the relative jumps of area, volume and E_total.
+    fn recenter_if_needed(&mut self) -> Result<(usize, [f64; 3]), RunError> {
+        let Some(thr) = self
+            .config
+            .bdf2_recenter
+            .filter(|_| self.config.time_scheme == crate::scheme::step::TimeScheme::Bdf2)
+        else {
+            return Ok((0, [0.0; 3]));
+        };
+        let t = Instant::now();
+        let mut fields = crate::mesh::remesh::Fields {
+            vectors: vec![
+                std::mem::take(&mut self.state.u),
+                std::mem::take(&mut self.state.y),
+                std::mem::take(&mut self.state.u_prev),
+                std::mem::take(&mut self.nodes0),
+                std::mem::take(&mut self.state.y_prev),
+                std::mem::take(&mut self.state.u_prev2),
+            ],
+            scalars: vec![std::mem::take(&mut self.state.h)],
+            pressure: Vec::new(),
+        };
+        // The surface's own E_H before the move (the energy law `scheme` only; `surface`
+        // re-takes it in the diagnostics below).
+        let scheme_law = self.config.energy_law == config::EnergyLaw::Scheme;
+        let old_nodes = scheme_law.then(|| self.surface.nodes.clone());
+        let moved = crate::mesh::remesh::recenter_nodes(&mut self.surface, &mut fields, thr);
+        let mut f = fields;
+        self.state.h = f.scalars.pop().unwrap_or_default();
+        self.state.u_prev2 = f.vectors.pop().unwrap_or_default();
+        self.state.y_prev = f.vectors.pop().unwrap_or_default();
+        self.nodes0 = f.vectors.pop().unwrap_or_default();
+        self.state.u_prev = f.vectors.pop().unwrap_or_default();
+        self.state.y = f.vectors.pop().unwrap_or_default();
+        self.state.u = f.vectors.pop().unwrap_or_default();
+        if moved == 0 {
+            self.extrema.seconds.remesh += t.elapsed().as_secs_f64();
+            return Ok((0, [0.0; 3]));
+        }
+        // The move changes the discrete area and volume by the P2 interpolation error, a
+        // jump that the drift correction steers back. Within the drift horizon (τ, at
+        // constant τ) that would be an impulse on the flow, which no small τ undoes
+        // (measured: perturbed-sphere:1 at THETA = 0.05 stopped in step 2 with E_total ×2e3
+        // at any τ); over at least the rate form's mesh time scale (min h_T)²/D it is not
+        // (method §10, *A floor on the horizon*). The horizon then shrinks as after a fall
+        // of τ (`drift_horizon`).
+        if let Some(d) = self.config.mesh_diffusivity {
+            let (h, q_s, _) = self.surface.edge_stats();
+            let t_mesh = (h / q_s).powi(2) / d;
+            self.state.drift_horizon = self.state.drift_horizon.max(t_mesh);
+        }
+        let before = self.diag;
+        self.diag = diagnostics(
+            &self.surface,
+            &self.re_el,
+            &self.state,
+            self.config.re,
+            self.config.be,
+        )
+        .map_err(StepError::from)?;
+        self.diag.e_helfrich_surface = surface_energy(
+            &self.config,
+            &self.surface,
+            &self.re_el,
+            &mut self.curvature,
+        )?;
+        // What the next step's energy law compares with. H moves with the nodes, but the
+        // step solves H^{n+1} from the moved surface, whose discrete curvature differs from
+        // the old one by more than H's interpolation: on perturbed-sphere:1 at THETA = 0.1,
+        // 14 nodes moved after step 1 and the next step's E_H rose by 8 % at any τ, and the
+        // law stopped the run. So E_H's part of the jump is the change of the surface's own
+        // E_H (`--energy-law surface` has it in the diagnostics already), and u's is that of
+        // its transfer.
+        let mut law_after = self.diag.e_total_law();
+        if let Some(old) = old_nodes {
+            let be = self.config.be;
+            let own_energy = |run: &mut Self| -> Result<f64, RunError> {
+                let h = run.curvature.compute(&run.surface, &run.re_el)?;
+                Ok(
+                    crate::scheme::diagnostics::helfrich_energy(&run.surface, &run.re_el, &h, be)
+                        .map_err(StepError::from)?,
+                )
+            };
+            let e_new = own_energy(self)?;
+            let new = std::mem::replace(&mut self.surface.nodes, old);
+            let e_old = own_energy(self);
+            self.surface.nodes = new;
+            let e_old = e_old?;
+            law_after =
+                self.diag.e_total - self.diag.e_helfrich + before.e_helfrich + e_new - e_old;
+        }
+        let rel = |a: f64, b: f64| (a - b) / b.abs().max(f64::MIN_POSITIVE);
+        let jumps = [
+            rel(self.diag.area, before.area),
+            rel(self.diag.volume, before.volume),
+            rel(law_after, before.e_total_law()),
+        ];
+        let e = &mut self.extrema;
+        e.recenter_events += 1;
+        e.recentered_nodes += moved;
+        for (m, j) in e.recenter_max_jump.iter_mut().zip(jumps) {
+            *m = m.max(j.abs());
+        }
+        // The energy law continues from the moved surface's energy, and BDF2's memory of
+        // the step before moves with it.
+        let shift = law_after - before.e_total_law();
+        e.last_e_total = law_after;
+        if e.e_total_before_last > 0.0 {
+            e.e_total_before_last += shift;
+        }
+        e.seconds.remesh += t.elapsed().as_secs_f64();
+        Ok((moved, jumps))
     }
 
     /// Whether the run has reached its end (T for adaptive runs, the step count otherwise).
@@ -1007,7 +1133,13 @@ impl Run {
                         self.control.u_peak.max(estimate::rms_norm(&self.state.u));
                     self.account(&r);
                     self.extrema.seconds.estimate += checked.est_seconds;
-                    let event = self.remesh_if_needed()?;
+                    let (recentered, moved_jumps) = self.recenter_if_needed()?;
+                    let mut event = self.remesh_if_needed()?;
+                    event.recentered = recentered;
+                    // One row's jumps: the recentering's, then the remeshing's.
+                    for (j, m) in event.jumps.iter_mut().zip(moved_jumps) {
+                        *j = (1.0 + *j) * (1.0 + m) - 1.0;
+                    }
                     self.write_row(&r, &checked, &event)?;
                     let n = self.state.step;
                     if self.frame_due(good_state.t) {

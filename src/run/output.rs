@@ -9,7 +9,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The diagnostics.csv header (method §6 quantities, then solver and timing columns).
-pub const CSV_HEADER: &str = "step,t,area,volume,d_area,d_volume,e_helfrich,e_kinetic,e_total,div_error,q_s,q_t_max,lambda,phi,omega,l_z,aspect_ratio,d_sphere,wall_s,phi_delta,lambda_guarded,tau,momentum_x,momentum_y,momentum_z,max_u,min_sqrt_g,t_assembly,t_factor,t_solve,t_other,est_shape,est_velocity,est_velocity_rel,est_area,est_volume,e_bound,rejected,remesh_splits,remesh_collapses,remesh_flips,remesh_d_area,remesh_d_volume,remesh_d_energy,triangles,e_helfrich_surface";
+pub const CSV_HEADER: &str = "step,t,area,volume,d_area,d_volume,e_helfrich,e_kinetic,e_total,div_error,q_s,q_t_max,lambda,phi,omega,l_z,aspect_ratio,d_sphere,wall_s,phi_delta,lambda_guarded,tau,momentum_x,momentum_y,momentum_z,max_u,min_sqrt_g,t_assembly,t_factor,t_solve,t_other,est_shape,est_velocity,est_velocity_rel,est_area,est_volume,e_bound,rejected,remesh_splits,remesh_collapses,remesh_flips,remesh_d_area,remesh_d_volume,remesh_d_energy,triangles,e_helfrich_surface,recentered";
 
 /// One row.
 pub struct Row {
@@ -79,6 +79,9 @@ pub struct Row {
     pub triangles: usize,
     /// E_H of the surface itself (empty where the energy law does not evaluate it).
     pub e_helfrich_surface: Option<f64>,
+    /// Edge nodes moved back by `--bdf2-recenter` after this step (their jumps are in
+    /// `remesh_jumps`).
+    pub recentered: usize,
 }
 
 /// Appends rows to diagnostics.csv, flushing each (a crash loses at most the row in flight).
@@ -160,7 +163,7 @@ impl CsvWriter {
     /// Writes one row (f64 in shortest round-trip form).
     pub fn write(&mut self, r: &Row) -> Result<(), IoError> {
         let line = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.step, r.t, r.area, r.volume, r.d_area, r.d_volume, r.e_helfrich, r.e_kinetic,
             r.e_total, r.div_error, r.q_s, r.q_t_max, r.lambda, r.phi, r.omega, r.l_z,
             r.aspect_ratio, r.d_sphere, r.wall_s, r.phi_delta, r.lambda_guarded, r.tau,
@@ -168,7 +171,8 @@ impl CsvWriter {
             r.seconds[1], r.seconds[2], r.seconds[3], r.est.shape, r.est.velocity, r.est.velocity_rel, r.est.area,
             r.est.volume, r.e_bound, r.rejected, r.remesh.splits, r.remesh.collapses,
             r.remesh.flips, r.remesh_jumps[0], r.remesh_jumps[1], r.remesh_jumps[2], r.triangles,
-            r.e_helfrich_surface.map_or(String::new(), |e| e.to_string())
+            r.e_helfrich_surface.map_or(String::new(), |e| e.to_string()),
+            r.recentered
         );
         self.file
             .write_all(line.as_bytes())

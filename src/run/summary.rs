@@ -74,6 +74,15 @@ pub struct Extrema {
     /// Largest |relative jump| of area, volume and E_total in one remeshing event.
     #[serde(default)]
     pub remesh_max_jump: [f64; 3],
+    /// Steps after which `--bdf2-recenter` moved edge nodes.
+    #[serde(default)]
+    pub recenter_events: usize,
+    /// Edge nodes moved by `--bdf2-recenter` over the run.
+    #[serde(default)]
+    pub recentered_nodes: usize,
+    /// Largest |relative jump| of area, volume and E_total in one recentering.
+    #[serde(default)]
+    pub recenter_max_jump: [f64; 3],
 }
 
 /// summary.json.
@@ -143,6 +152,10 @@ pub struct Summary {
     pub remesh: [usize; 4],
     /// Largest |relative jump| of area, volume and E_total in one remeshing event.
     pub remesh_max_jump: [f64; 3],
+    /// `--bdf2-recenter`: the steps after which edge nodes were moved back, and the nodes.
+    pub recentered: [usize; 2],
+    /// Largest |relative jump| of area, volume and E_total in one recentering.
+    pub recenter_max_jump: [f64; 3],
     /// Final |∫ u| (linear momentum).
     pub momentum_final: f64,
     /// Final |∫ x × u| (angular momentum about the origin).
@@ -266,6 +279,8 @@ impl Run {
                 e.remesh_flips,
             ],
             remesh_max_jump: e.remesh_max_jump,
+            recentered: [e.recenter_events, e.recentered_nodes],
+            recenter_max_jump: e.recenter_max_jump,
             momentum_final: norm(d.momentum),
             angular_momentum_final: norm(d.angular_momentum),
             rigid_kinetic_final: crate::scheme::momentum::rigid_kinetic_energy(

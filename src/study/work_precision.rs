@@ -221,10 +221,11 @@ pub fn work_precision(
         // its adaptive and its fixed-τ runs. The paper's unless the study names them; a
         // continuation keeps its checkpoint's volume treatment.
         o.mesh_velocity = o.mesh_velocity.or(Some(MeshVelocity::Lagged));
-        // `--bdf2-surface` is the bdf2 runs' surface; the bdf1 runs of `--time-schemes
-        // bdf1,bdf2` have none.
+        // `--bdf2-surface` and `--bdf2-recenter` are the bdf2 runs'; the bdf1 runs of
+        // `--time-schemes bdf1,bdf2` have neither.
         if scheme == TimeScheme::Bdf1 {
             o.bdf2_surface = None;
+            o.bdf2_recenter = None;
         }
         if o.start.is_none() {
             o.exact_volume = o.exact_volume.or(Some(false));

@@ -241,26 +241,32 @@ fn bdf2_predicted_adaptive_resume_is_bit_identical() {
 /// nodes, u, H and the history are in the checkpoint, and a resumed run moves the same
 /// nodes after the same steps. (Measured: 88 steps, 3 rejections, edge nodes moved after
 /// steps 50 and 51; at THETA ≤ 0.12 this coarse sphere's own P2 node offsets are moved
-/// and the run stops on the energy law, method §11.)
+/// and the run stops on the energy law, method §11.) Interrupted after about 60 % of the
+/// rows, so that the checkpoint it resumes from holds moved nodes.
 #[test]
 fn bdf2_recentered_adaptive_resume_is_bit_identical() {
-    let csv = adaptive_resume(&[
-        "--tau",
-        "0.001",
-        "--t-end",
-        "0.3",
-        "--tol",
-        "1e-4",
-        "--time-scheme",
-        "bdf2",
-        "--bdf2-surface",
-        "predicted",
-        "--bdf2-recenter",
-        "0.15",
-    ]);
+    let csv = adaptive_resume_at(
+        &[
+            "--tau",
+            "0.001",
+            "--t-end",
+            "0.3",
+            "--tol",
+            "1e-4",
+            "--time-scheme",
+            "bdf2",
+            "--bdf2-surface",
+            "predicted",
+            "--bdf2-recenter",
+            "0.15",
+        ],
+        0.6,
+    );
+    let moved = csv.col("recentered");
+    let split = (moved.len() as f64 * 0.6) as usize;
     assert!(
-        csv.col("recentered").iter().any(|&n| n > 0.0),
-        "no edge node was moved"
+        moved[..split].iter().any(|&n| n > 0.0),
+        "no edge node was moved before the interruption"
     );
 }
 
@@ -283,6 +289,11 @@ fn implicit_mesh_velocity_adaptive_resume_is_bit_identical() {
 }
 
 fn adaptive_resume(extra: &[&str]) -> Csv {
+    adaptive_resume_at(extra, 1.0 / 3.0)
+}
+
+/// [`adaptive_resume`], interrupted after the fraction `at` of the straight run's rows.
+fn adaptive_resume_at(extra: &[&str], at: f64) -> Csv {
     let tmp = tempfile::tempdir().unwrap();
     let (a, b) = (tmp.path().join("straight"), tmp.path().join("split"));
     let common = [
@@ -313,7 +324,7 @@ fn adaptive_resume(extra: &[&str]) -> Csv {
         .spawn()
         .unwrap();
     let csv = b.join("diagnostics.csv");
-    let st = sigterm_after_rows(&mut child, &csv, rows_a / 3, 5);
+    let st = sigterm_after_rows(&mut child, &csv, (rows_a as f64 * at) as usize, 5);
     assert_eq!(
         st.code(),
         Some(130),

@@ -968,8 +968,8 @@ mod tests {
         );
     }
 
-    /// `--bdf2-surface predicted` is the bdf2 step's surface: with bdf1 it is refused with a
-    /// named error, with bdf2 it reaches the step; the default is the extrapolated S*.
+    /// `--bdf2-recenter` moves the bdf2 step's P2 edge nodes: without bdf2, with k = 3 and
+    /// with a THETA outside (0, ¼) it is refused with a named error.
     #[test]
     fn recentering_needs_bdf2_p2_and_a_threshold_below_the_fold() {
         use crate::scheme::step::TimeScheme;
@@ -998,6 +998,8 @@ mod tests {
         assert_eq!(c.bdf2_recenter, Some(0.2));
     }
 
+    /// `--bdf2-surface predicted` is the bdf2 step's surface: with bdf1 it is refused with a
+    /// named error, with bdf2 it reaches the step; the default is the extrapolated S*.
     #[test]
     fn the_predicted_surface_needs_bdf2() {
         use crate::scheme::step::{Bdf2Surface, TimeScheme};

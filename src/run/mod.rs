@@ -170,7 +170,7 @@ fn momentum_target(
 /// time stepping, the guard's bounds and the output may differ.
 fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Result<(), RunError> {
     let unset_or = |v: Option<f64>| v.map_or_else(|| "unset".to_string(), |v| v.to_string());
-    let fields: [(&'static str, String, String); 17] = [
+    let fields: [(&'static str, String, String); 16] = [
         (
             "scenario",
             format!("{:?}", ck.scenario),
@@ -199,11 +199,6 @@ fn same_problem(ck: &RunConfig, run: &RunConfig, path: &std::path::Path) -> Resu
             unset_or(run.mesh_diffusivity),
         ),
         ("remesh", ck.remesh.to_string(), run.remesh.to_string()),
-        (
-            "bdf2-recenter",
-            unset_or(ck.bdf2_recenter),
-            unset_or(run.bdf2_recenter),
-        ),
         (
             "hold-invariants",
             ck.hold_invariants.to_string(),
@@ -890,9 +885,10 @@ impl Run {
         // jump that the drift correction steers back. Within the drift horizon (τ, at
         // constant τ) that would be an impulse on the flow, which no small τ undoes
         // (measured: perturbed-sphere:1 at THETA = 0.05 stopped in step 2 with E_total ×2e3
-        // at any τ); over at least the rate form's mesh time scale (min h_T)²/D it is not
-        // (method §10, *A floor on the horizon*). The horizon then shrinks as after a fall
-        // of τ (`drift_horizon`).
+        // at any τ); over about the rate form's mesh time scale (min h_T)²/D it is not
+        // (method §10, *A floor on the horizon*). So the horizon is raised to that scale,
+        // and then shrinks as after a fall of τ (`drift_horizon`). A bdf2 run always has D
+        // (the rate form); the horizon is read only with the drift correction on.
         if let Some(d) = self.config.mesh_diffusivity {
             let (h, q_s, _) = self.surface.edge_stats();
             let t_mesh = (h / q_s).powi(2) / d;
@@ -914,12 +910,11 @@ impl Run {
             &mut self.curvature,
         )?;
         // What the next step's energy law compares with. H moves with the nodes, but the
-        // step solves H^{n+1} from the moved surface, whose discrete curvature differs from
-        // the old one by more than H's interpolation: on perturbed-sphere:1 at THETA = 0.1,
-        // 14 nodes moved after step 1 and the next step's E_H rose by 8 % at any τ, and the
-        // law stopped the run. So E_H's part of the jump is the change of the surface's own
-        // E_H (`--energy-law surface` has it in the diagnostics already), and u's is that of
-        // its transfer.
+        // step solves H^{n+1} from the moved surface, whose discrete curvature is not the
+        // moved H. So E_H's part of the jump is the change of the surface's own E_H
+        // (`--energy-law surface` has it in the diagnostics already), and u's is that of its
+        // transfer. (A THETA below the rate form's own offsets still stops runs on the law:
+        // method §11, *Edge nodes*.)
         let mut law_after = self.diag.e_total_law();
         if let Some(old) = old_nodes {
             let be = self.config.be;
@@ -1133,10 +1128,12 @@ impl Run {
                         self.control.u_peak.max(estimate::rms_norm(&self.state.u));
                     self.account(&r);
                     self.extrema.seconds.estimate += checked.est_seconds;
-                    let (recentered, moved_jumps) = self.recenter_if_needed()?;
+                    // Remeshing first: it resets the energy law's baseline to its own
+                    // surface's energy, which the recentering then shifts by its jump.
                     let mut event = self.remesh_if_needed()?;
+                    let (recentered, moved_jumps) = self.recenter_if_needed()?;
                     event.recentered = recentered;
-                    // One row's jumps: the recentering's, then the remeshing's.
+                    // One row's jumps: the remeshing's, then the recentering's.
                     for (j, m) in event.jumps.iter_mut().zip(moved_jumps) {
                         *j = (1.0 + *j) * (1.0 + m) - 1.0;
                     }

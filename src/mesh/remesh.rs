@@ -873,10 +873,16 @@ pub fn remesh(
 ///
 /// `fields.pressure` is left alone: for k = 2 the pressure lives on the vertices, which do
 /// not move. For k ≥ 3 the pressure's edge nodes belong to a reparametrized triangle too,
-/// and this is not done (returns 0 moves for k ≠ 2; see the caller).
-pub fn recenter_nodes(surface: &mut Surface, fields: &mut Fields, threshold: f64) -> usize {
+/// and this is not done (no moves for k ≠ 2; the run's configuration refuses it).
+///
+/// Returns the moved nodes with their old positions.
+pub fn recenter_nodes(
+    surface: &mut Surface,
+    fields: &mut Fields,
+    threshold: f64,
+) -> Vec<(usize, Vec3)> {
     if surface.order() != 2 {
-        return 0;
+        return Vec::new();
     }
     let num = &surface.velocity;
     let nv = surface.flat.vertices.len();
@@ -978,8 +984,9 @@ pub fn recenter_nodes(surface: &mut Surface, fields: &mut Fields, threshold: f64
             moves.iter().map(|&(_, p)| eval(p, &|g| f[g])).collect()
         })
         .collect();
+    let mut old = Vec::with_capacity(moves.len());
     for (i, &(g, _)) in moves.iter().enumerate() {
-        surface.nodes[g] = new_x[i];
+        old.push((g, std::mem::replace(&mut surface.nodes[g], new_x[i])));
         for (f, nf) in fields.vectors.iter_mut().zip(&new_vectors) {
             if !nf.is_empty() {
                 f[g] = nf[i];
@@ -991,7 +998,7 @@ pub fn recenter_nodes(surface: &mut Surface, fields: &mut Fields, threshold: f64
             }
         }
     }
-    moves.len()
+    old
 }
 
 #[cfg(test)]
@@ -1328,7 +1335,7 @@ mod tests {
             pressure: vec![],
         };
         let moved = recenter_nodes(&mut s, &mut f, 0.1);
-        assert_eq!(moved, shifted);
+        assert_eq!(moved.len(), shifted);
         let mut worst: f64 = 0.0;
         for g in nv..s.nodes.len() {
             let (t, b) = s.velocity.sources[g];

@@ -749,15 +749,10 @@ impl Run {
             })
     }
 
-    /// Remeshes the current surface if an element left the size or shape bounds: the
-    /// fields (u, Y, u^{n−1}, X⁰, H, p) go with it, the stepper is rebuilt on the new
-    /// triangulation (pattern, analysis, element loop), and the diagnostics are re-taken.
-    fn remesh_if_needed(&mut self) -> Result<RemeshEvent, RunError> {
-        let Some(params) = self.remesh else {
-            return Ok(RemeshEvent::default());
-        };
-        let t = Instant::now();
-        let fields = crate::mesh::remesh::Fields {
+    /// The fields that travel with the surface when it is remeshed or its nodes move (u, Y,
+    /// u^{n−1}, X⁰, Y^{n−1}, u^{n−2}; H; p), taken out of the run for the move.
+    fn take_fields(&mut self) -> crate::mesh::remesh::Fields {
+        crate::mesh::remesh::Fields {
             vectors: vec![
                 std::mem::take(&mut self.state.u),
                 std::mem::take(&mut self.state.y),
@@ -768,13 +763,11 @@ impl Run {
             ],
             scalars: vec![std::mem::take(&mut self.state.h)],
             pressure: vec![std::mem::take(&mut self.state.p)],
-        };
-        let done = crate::mesh::remesh::remesh(&self.surface, &params, &fields);
-        // The fields go back: carried over to the new surface, or untouched.
-        let (new_surface, mut f) = match done {
-            Some((surface, moved, stats)) => (Some((surface, stats)), moved),
-            None => (None, fields),
-        };
+        }
+    }
+
+    /// Puts the fields of [`Run::take_fields`] back, in its order.
+    fn restore_fields(&mut self, mut f: crate::mesh::remesh::Fields) {
         self.state.p = f.pressure.pop().unwrap_or_default();
         self.state.h = f.scalars.pop().unwrap_or_default();
         self.state.u_prev2 = f.vectors.pop().unwrap_or_default();
@@ -783,17 +776,10 @@ impl Run {
         self.state.u_prev = f.vectors.pop().unwrap_or_default();
         self.state.y = f.vectors.pop().unwrap_or_default();
         self.state.u = f.vectors.pop().unwrap_or_default();
-        let Some((surface, stats)) = new_surface else {
-            return Ok(RemeshEvent::default());
-        };
-        self.surface = surface;
-        let before = self.diag;
-        let tau = self.stepper.params.tau;
-        let (mut stepper, _backend, _notices) =
-            machinery(&self.config, &self.surface, self.config.step_params())?;
-        stepper.params.tau = tau;
-        self.retired_solver_stats += self.stepper.solver_stats();
-        self.stepper = stepper;
+    }
+
+    /// The diagnostics of the current surface and state, the surface law's E_H with them.
+    fn retake_diagnostics(&mut self) -> Result<(), RunError> {
         self.diag = diagnostics(
             &self.surface,
             &self.re_el,
@@ -808,6 +794,37 @@ impl Run {
             &self.re_el,
             &mut self.curvature,
         )?;
+        Ok(())
+    }
+
+    /// Remeshes the current surface if an element left the size or shape bounds: the
+    /// fields (u, Y, u^{n−1}, X⁰, H, p) go with it, the stepper is rebuilt on the new
+    /// triangulation (pattern, analysis, element loop), and the diagnostics are re-taken.
+    fn remesh_if_needed(&mut self) -> Result<RemeshEvent, RunError> {
+        let Some(params) = self.remesh else {
+            return Ok(RemeshEvent::default());
+        };
+        let t = Instant::now();
+        let fields = self.take_fields();
+        let done = crate::mesh::remesh::remesh(&self.surface, &params, &fields);
+        // The fields go back: carried over to the new surface, or untouched.
+        let (new_surface, f) = match done {
+            Some((surface, moved, stats)) => (Some((surface, stats)), moved),
+            None => (None, fields),
+        };
+        self.restore_fields(f);
+        let Some((surface, stats)) = new_surface else {
+            return Ok(RemeshEvent::default());
+        };
+        self.surface = surface;
+        let before = self.diag;
+        let tau = self.stepper.params.tau;
+        let (mut stepper, _backend, _notices) =
+            machinery(&self.config, &self.surface, self.config.step_params())?;
+        stepper.params.tau = tau;
+        self.retired_solver_stats += self.stepper.solver_stats();
+        self.stepper = stepper;
+        self.retake_diagnostics()?;
         let rel = |a: f64, b: f64| (a - b) / b.abs().max(f64::MIN_POSITIVE);
         let event = RemeshEvent {
             stats,
@@ -852,31 +869,10 @@ impl Run {
             return Ok((0, [0.0; 3]));
         };
         let t = Instant::now();
-        let mut fields = crate::mesh::remesh::Fields {
-            vectors: vec![
-                std::mem::take(&mut self.state.u),
-                std::mem::take(&mut self.state.y),
-                std::mem::take(&mut self.state.u_prev),
-                std::mem::take(&mut self.nodes0),
-                std::mem::take(&mut self.state.y_prev),
-                std::mem::take(&mut self.state.u_prev2),
-            ],
-            scalars: vec![std::mem::take(&mut self.state.h)],
-            pressure: Vec::new(),
-        };
-        // The surface's own E_H before the move (the energy law `scheme` only; `surface`
-        // re-takes it in the diagnostics below).
-        let scheme_law = self.config.energy_law == config::EnergyLaw::Scheme;
-        let old_nodes = scheme_law.then(|| self.surface.nodes.clone());
-        let moved = crate::mesh::remesh::recenter_nodes(&mut self.surface, &mut fields, thr);
-        let mut f = fields;
-        self.state.h = f.scalars.pop().unwrap_or_default();
-        self.state.u_prev2 = f.vectors.pop().unwrap_or_default();
-        self.state.y_prev = f.vectors.pop().unwrap_or_default();
-        self.nodes0 = f.vectors.pop().unwrap_or_default();
-        self.state.u_prev = f.vectors.pop().unwrap_or_default();
-        self.state.y = f.vectors.pop().unwrap_or_default();
-        self.state.u = f.vectors.pop().unwrap_or_default();
+        let mut fields = self.take_fields();
+        let old_nodes = crate::mesh::remesh::recenter_nodes(&mut self.surface, &mut fields, thr);
+        self.restore_fields(fields);
+        let moved = old_nodes.len();
         if moved == 0 {
             self.extrema.seconds.remesh += t.elapsed().as_secs_f64();
             return Ok((0, [0.0; 3]));
@@ -895,20 +891,7 @@ impl Run {
             self.state.drift_horizon = self.state.drift_horizon.max(t_mesh);
         }
         let before = self.diag;
-        self.diag = diagnostics(
-            &self.surface,
-            &self.re_el,
-            &self.state,
-            self.config.re,
-            self.config.be,
-        )
-        .map_err(StepError::from)?;
-        self.diag.e_helfrich_surface = surface_energy(
-            &self.config,
-            &self.surface,
-            &self.re_el,
-            &mut self.curvature,
-        )?;
+        self.retake_diagnostics()?;
         // What the next step's energy law compares with. H moves with the nodes, but the
         // step solves H^{n+1} from the moved surface, whose discrete curvature is not the
         // moved H. So E_H's part of the jump is the change of the surface's own E_H
@@ -916,7 +899,7 @@ impl Run {
         // transfer. (A THETA below the rate form's own offsets still stops runs on the law:
         // method §11, *Edge nodes*.)
         let mut law_after = self.diag.e_total_law();
-        if let Some(old) = old_nodes {
+        if self.config.energy_law == config::EnergyLaw::Scheme {
             let be = self.config.be;
             let own_energy = |run: &mut Self| -> Result<f64, RunError> {
                 let h = run.curvature.compute(&run.surface, &run.re_el)?;
@@ -926,9 +909,18 @@ impl Run {
                 )
             };
             let e_new = own_energy(self)?;
-            let new = std::mem::replace(&mut self.surface.nodes, old);
+            // The old surface for a moment: the moved nodes back where they were.
+            let swap = |nodes: &mut [Vec3]| {
+                old_nodes
+                    .iter()
+                    .map(|&(g, x)| std::mem::replace(&mut nodes[g], x))
+                    .collect::<Vec<_>>()
+            };
+            let new = swap(&mut self.surface.nodes);
             let e_old = own_energy(self);
-            self.surface.nodes = new;
+            for (&(g, _), x) in old_nodes.iter().zip(new) {
+                self.surface.nodes[g] = x;
+            }
             let e_old = e_old?;
             law_after =
                 self.diag.e_total - self.diag.e_helfrich + before.e_helfrich + e_new - e_old;
